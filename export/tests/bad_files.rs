@@ -1,0 +1,191 @@
+//! Every way a model file can be bad gets its own typed error, never a panic.
+
+use export::*;
+
+fn policy() -> Network {
+    Network::random(Role::Policy, &[29, 16, 3], Activation::Relu, Activation::SteerPedals, 7)
+}
+
+fn file_with(networks: Vec<Network>) -> Vec<u8> {
+    encode_unchecked(&ModelFile { header: Header::default(), networks }).unwrap()
+}
+
+fn good() -> Vec<u8> {
+    encode(&ModelFile { header: Header::default(), networks: vec![policy()] }).unwrap()
+}
+
+fn load_err(bytes: &[u8]) -> LoadError {
+    let mut buf = vec![0.0; 4096];
+    load(bytes, &mut buf).unwrap_err()
+}
+
+#[test]
+fn round_trip_keeps_header_shapes_and_weights() {
+    let q = Network::random(Role::Q, &[32, 8, 1], Activation::Relu, Activation::Identity, 1);
+    let header = Header {
+        algorithm: Algorithm::Opgd,
+        provenance: Provenance { track: "g-track-1", seed: 3, steps: 5000, git_revision: "abc" },
+        refinement: Refinement { steps: 3, alpha: 0.05 },
+        ..Header::default()
+    };
+    let bytes = encode(&ModelFile { header, networks: vec![policy(), q.clone()] }).unwrap();
+    let needed = weights_needed(&bytes).unwrap();
+    assert_eq!(needed, (29 * 16 + 16 + 16 * 3 + 3) + (32 * 8 + 8 + 8 + 1));
+    let mut buf = vec![f32::NAN; needed];
+    let model = load(&bytes, &mut buf).unwrap();
+    assert_eq!(model.header, header);
+    assert_eq!(model.policy().layers()[1].activation, Activation::SteerPedals);
+    let qn = model.network(Role::Q).unwrap();
+    assert_eq!((qn.inputs(), qn.outputs()), (32, 1));
+    assert!(model.network(Role::Grad).is_none());
+    let q_first = &buf[qn.offset..qn.offset + 256];
+    assert_eq!(q_first, &q.layers[0].weights[..]);
+    assert!(buf.iter().all(|v| v.is_finite()), "every slot written");
+}
+
+#[test]
+fn every_truncation_is_truncated() {
+    let bytes = good();
+    for cut in 0..bytes.len() {
+        match load_err(&bytes[..cut]) {
+            LoadError::Truncated { actual, .. } => assert_eq!(actual, cut),
+            LoadError::BadMagic if cut < 8 => {}
+            e => panic!("cut at {cut}: {e:?}"),
+        }
+    }
+}
+
+#[test]
+fn trailing_bytes_are_refused() {
+    let mut bytes = good();
+    bytes.push(0);
+    assert!(matches!(load_err(&bytes), LoadError::TrailingBytes { .. }));
+}
+
+#[test]
+fn every_flipped_bit_is_caught() {
+    let bytes = good();
+    for i in 0..bytes.len() {
+        for bit in 0..8 {
+            let mut bad = bytes.clone();
+            bad[i] ^= 1 << bit;
+            let e = load_err(&bad);
+            let expected = match i {
+                0..=7 => matches!(e, LoadError::BadMagic),
+                8..=11 => matches!(e, LoadError::Truncated { .. } | LoadError::TrailingBytes { .. }),
+                _ => matches!(e, LoadError::Corrupted),
+            };
+            assert!(expected, "byte {i} bit {bit}: {e:?}");
+        }
+    }
+}
+
+#[test]
+fn wrong_magic() {
+    let mut bytes = good();
+    bytes[..8].copy_from_slice(b"PNG\r\n\x1a\n\0");
+    assert_eq!(load_err(&bytes), LoadError::BadMagic);
+}
+
+/// Re-seals a file after editing its body, so only the semantic check can fail.
+fn reseal(mut body: Vec<u8>) -> Vec<u8> {
+    let len = (body.len() + 4) as u32;
+    body[8..12].copy_from_slice(&len.to_le_bytes());
+    let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&body);
+    body.extend_from_slice(&crc.to_le_bytes());
+    body
+}
+
+#[test]
+fn unknown_version() {
+    let bytes = good();
+    let mut body = bytes[..bytes.len() - 4].to_vec();
+    assert_eq!(body[12], FORMAT_VERSION as u8, "version is the varint after the prefix");
+    body[12] = 9;
+    assert_eq!(load_err(&reseal(body)), LoadError::UnsupportedVersion(9));
+}
+
+#[test]
+fn width_over_capacity() {
+    let wide = Network::random(
+        Role::Policy,
+        &[29, MAX_WIDTH as u32 + 1, 3],
+        Activation::Relu,
+        Activation::SteerPedals,
+        1,
+    );
+    let e = load_err(&file_with(vec![wide]));
+    assert_eq!(e, LoadError::WidthOutOfRange { role: Role::Policy, layer: 0 });
+}
+
+#[test]
+fn too_many_layers() {
+    let widths = [4u32; MAX_LAYERS + 2];
+    let deep = Network::random(Role::Policy, &widths, Activation::Relu, Activation::Tanh, 1);
+    let e = load_err(&file_with(vec![deep]));
+    assert!(matches!(e, LoadError::TooManyLayers { role: Role::Policy, .. }), "{e:?}");
+}
+
+#[test]
+fn weight_length_mismatch() {
+    let mut p = policy();
+    p.layers[1].weights.pop();
+    let e = load_err(&file_with(vec![p]));
+    let expected = LoadError::LengthMismatch { role: Role::Policy, layer: 1, expected: 48, actual: 47 };
+    assert_eq!(e, expected);
+}
+
+#[test]
+fn bias_length_mismatch() {
+    let mut p = policy();
+    p.layers[0].bias.push(0.0);
+    let e = load_err(&file_with(vec![p]));
+    let expected = LoadError::LengthMismatch { role: Role::Policy, layer: 0, expected: 16, actual: 17 };
+    assert_eq!(e, expected);
+}
+
+#[test]
+fn layers_that_do_not_chain() {
+    let mut p = policy();
+    p.layers[1] = Network::random(Role::Policy, &[15, 3], Activation::Relu, Activation::Tanh, 2)
+        .layers
+        .remove(0);
+    let e = load_err(&file_with(vec![p]));
+    assert_eq!(e, LoadError::ShapeMismatch { role: Role::Policy, layer: 1 });
+}
+
+#[test]
+fn missing_policy_and_duplicates() {
+    let q = Network::random(Role::Q, &[32, 4, 1], Activation::Relu, Activation::Identity, 1);
+    assert_eq!(load_err(&file_with(vec![q.clone()])), LoadError::MissingPolicy);
+    let e = load_err(&file_with(vec![policy(), q.clone(), q]));
+    assert_eq!(e, LoadError::DuplicateNetwork(Role::Q));
+}
+
+#[test]
+fn refinement_limits() {
+    for refinement in [
+        Refinement { steps: MAX_REFINE_STEPS + 1, alpha: 0.1 },
+        Refinement { steps: 1, alpha: f32::NAN },
+    ] {
+        let header = Header { refinement, ..Header::default() };
+        let model = ModelFile { header, networks: vec![policy()] };
+        assert_eq!(encode(&model), Err(WriteError::Invalid(LoadError::BadRefinement)));
+    }
+}
+
+#[test]
+fn short_buffer_says_how_much() {
+    let bytes = good();
+    let needed = weights_needed(&bytes).unwrap();
+    let mut buf = vec![0.0; needed - 1];
+    assert_eq!(load(&bytes, &mut buf).unwrap_err(), LoadError::BufferTooSmall { needed });
+}
+
+#[test]
+fn encode_refuses_what_load_refuses() {
+    let mut p = policy();
+    p.layers[0].weights.clear();
+    let model = ModelFile { header: Header::default(), networks: vec![p] };
+    assert!(matches!(encode(&model), Err(WriteError::Invalid(LoadError::LengthMismatch { .. }))));
+}
