@@ -15,3 +15,11 @@
 #![forbid(unsafe_code)]
 
 pub mod scr;
+pub mod obs;
+pub mod policy;
+pub mod model;
+pub mod driver;
+
+pub use driver::{Driver, DriverConfig, Source};
+pub use model::{Model, ModelError};
+pub use scr::{Action, Sensors};

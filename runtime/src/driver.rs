@@ -1,0 +1,334 @@
+//! One control tick: sensors in, a safe action out.
+//!
+//! The policy (or, with no model, the built-in controller) chooses steer,
+//! accel and brake; the driver adds what the network never learns: gear
+//! shifting by rpm, a slipping clutch at a standing start, recovery when the
+//! car is stuck or faces backwards, guards against NaN and out-of-range
+//! values, and focus requests.
+
+use crate::{
+    model::Model,
+    obs::{self, ACTION_DIM},
+    policy::Scratch,
+    scr::{Action, Sensors, DEFAULT_ANGLES},
+};
+
+/// Steering lock of car1-trb1: `steer = 1` turns the wheels 21 degrees.
+pub const STEER_LOCK_RAD: f32 = 0.366_519;
+
+/// Tunables of the driver's hand-written parts. Engine numbers are SCR rpm
+/// (engine rad/s x 10) for car1-trb1: limiter 9152 rpm = 9584, peak torque
+/// near 8000 rpm = 8378 (torque curve in TORCS-PHYSICS.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriverConfig {
+    /// Shift up above this SCR rpm (under the 9584 limiter, past peak torque).
+    pub upshift_rpm: f32,
+    /// Shift down below this SCR rpm: low enough that the rpm after an upshift
+    /// (ratio 1.9/3.0 .. 0.77/0.9 of `upshift_rpm`) stays above it.
+    pub downshift_rpm: f32,
+    /// Highest forward gear.
+    pub top_gear: i32,
+    /// Ticks (20 ms) at under [`DriverConfig::stuck_speed_kmh`] while badly
+    /// misaligned before recovery starts.
+    pub stuck_ticks: u32,
+    /// Speed under which the car counts as not moving, km/h.
+    pub stuck_speed_kmh: f32,
+    /// Misalignment (|angle|, rad) that counts as stuck when not moving.
+    pub stuck_angle_rad: f32,
+    /// Longest recovery, ticks; then the driver tries forward again.
+    pub max_recovery_ticks: u32,
+    /// The rangefinder angles the client sent in its init, degrees.
+    pub angles: [f32; 19],
+}
+
+impl Default for DriverConfig {
+    fn default() -> Self {
+        DriverConfig {
+            upshift_rpm: 9000.0,
+            downshift_rpm: 5000.0,
+            top_gear: 6,
+            stuck_ticks: 25,
+            stuck_speed_kmh: 5.0,
+            stuck_angle_rad: 0.5,
+            max_recovery_ticks: 150,
+            angles: DEFAULT_ANGLES,
+        }
+    }
+}
+
+/// Who chose the pedals and steering this tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// The model's policy (refined when the file says so).
+    Policy,
+    /// The built-in controller (no model loaded, or the policy gave NaN).
+    BuiltIn,
+    /// Reverse-out-of-trouble recovery.
+    Recovery,
+    /// The sensors were unusable (NaN/inf): a gentle stop.
+    Guard,
+}
+
+/// The per-car controller. Holds no allocation; owns its scratch buffers.
+#[derive(Clone, Debug)]
+pub struct Driver<'m> {
+    model: Option<Model<'m>>,
+    config: DriverConfig,
+    scratch: Scratch,
+    gear: i32,
+    slow_ticks: u32,
+    recovery_ticks: u32,
+    last_source: Source,
+}
+
+impl<'m> Driver<'m> {
+    /// A driver with a model, or the built-in controller with `None`.
+    pub fn new(model: Option<Model<'m>>, config: DriverConfig) -> Self {
+        Driver {
+            model,
+            config,
+            scratch: Scratch::default(),
+            gear: 1,
+            slow_ticks: 0,
+            recovery_ticks: 0,
+            last_source: Source::BuiltIn,
+        }
+    }
+
+    /// Forgets per-race state (after `***restart***`).
+    pub fn reset(&mut self) {
+        self.gear = 1;
+        self.slow_ticks = 0;
+        self.recovery_ticks = 0;
+    }
+
+    /// Who chose the last action.
+    pub fn last_source(&self) -> Source {
+        self.last_source
+    }
+
+    /// The model, if one is loaded.
+    pub fn model(&self) -> Option<&Model<'m>> {
+        self.model.as_ref()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &DriverConfig {
+        &self.config
+    }
+
+    /// One tick.
+    pub fn tick(&mut self, s: &Sensors) -> Action {
+        let vital = [s.angle, s.track_pos, s.speed_x, s.rpm];
+        if vital.iter().any(|v| !v.is_finite()) {
+            self.last_source = Source::Guard;
+            self.slow_ticks = 0;
+            return Action { accel: 0.0, brake: 0.3, gear: self.gear.max(1), ..Action::default() };
+        }
+        if self.update_stuck(s) {
+            self.last_source = Source::Recovery;
+            return self.recovery_action(s);
+        }
+        let (pedals, source) = match &self.model {
+            Some(model) => {
+                let a = model.act(&obs::encode(s), &mut self.scratch);
+                if a.iter().all(|v| v.is_finite()) {
+                    (a, Source::Policy)
+                } else {
+                    (self.built_in(s), Source::BuiltIn)
+                }
+            }
+            None => (self.built_in(s), Source::BuiltIn),
+        };
+        self.last_source = source;
+        let [steer, accel, brake] = obs::clip_action(pedals);
+        let gear = self.shift(s);
+        Action {
+            accel,
+            brake,
+            gear,
+            steer,
+            clutch: launch_clutch(s, gear),
+            focus: focus_toward_track(s),
+            meta: 0,
+        }
+    }
+
+    /// The hand-written controller: steer along the track axis, a target speed
+    /// from the free distance ahead, brake when well over it.
+    pub fn built_in(&self, s: &Sensors) -> [f32; ACTION_DIM] {
+        let off_track = s.track_pos.abs() > 1.0;
+        let steer = (s.angle - s.track_pos * 0.5) / STEER_LOCK_RAD;
+        let ahead = self.free_distance_ahead(s);
+        // 60 km/h plus 0.8 km/h per free metre, capped; 50 km/h off the track.
+        let target = if off_track { 50.0 } else { 60.0 + ahead.min(180.0) * 0.8 };
+        let accel = if s.speed_x < target { 1.0 } else { 0.0 };
+        let over = s.speed_x - target;
+        let brake = if over > 10.0 { (over / 40.0).min(1.0) } else { 0.0 };
+        // Ease off when the car is sliding sideways.
+        let accel = if (s.angle.abs() > 0.35) && s.speed_x > 40.0 { accel * 0.3 } else { accel };
+        [steer, accel, brake]
+    }
+
+    /// The longest rangefinder within 10 degrees of straight ahead, m; 200
+    /// when the client asked for no beam there (or the car is off track).
+    fn free_distance_ahead(&self, s: &Sensors) -> f32 {
+        let mut best = -1.0f32;
+        for (angle, d) in self.config.angles.iter().zip(s.track) {
+            if angle.abs() <= 10.0 && d.is_finite() {
+                best = best.max(d);
+            }
+        }
+        if best < 0.0 {
+            200.0
+        } else {
+            best
+        }
+    }
+
+    /// Counts ticks spent slow and misaligned (or backwards); returns whether
+    /// recovery is on.
+    fn update_stuck(&mut self, s: &Sensors) -> bool {
+        if self.recovery_ticks > 0 {
+            self.recovery_ticks += 1;
+            let aligned = s.angle.abs() < self.config.stuck_angle_rad * 0.5 && s.track_pos.abs() < 1.0;
+            if aligned || self.recovery_ticks > self.config.max_recovery_ticks {
+                self.recovery_ticks = 0;
+                self.slow_ticks = 0;
+                self.gear = 1;
+                return false;
+            }
+            return true;
+        }
+        let stuck_now = s.speed_x.abs() < self.config.stuck_speed_kmh
+            && (s.angle.abs() > self.config.stuck_angle_rad || s.track_pos.abs() > 1.0)
+            && s.cur_lap_time > 0.0;
+        self.slow_ticks = if stuck_now { self.slow_ticks + 1 } else { 0 };
+        if self.slow_ticks > self.config.stuck_ticks {
+            self.recovery_ticks = 1;
+            return true;
+        }
+        false
+    }
+
+    /// Reverse with the wheels turned so the nose swings toward the track
+    /// direction (in reverse, steering the other way turns the nose the same).
+    fn recovery_action(&mut self, s: &Sensors) -> Action {
+        self.gear = -1;
+        let steer = (-s.angle / STEER_LOCK_RAD).clamp(-1.0, 1.0);
+        Action { accel: 0.5, brake: 0.0, gear: -1, steer, clutch: 0.0, focus: 0, meta: 0 }
+    }
+
+    /// Sequential rpm-based gear choice, one gear per tick at most.
+    fn shift(&mut self, s: &Sensors) -> i32 {
+        let c = &self.config;
+        let mut gear = self.gear.clamp(1, c.top_gear);
+        if s.rpm > c.upshift_rpm && gear < c.top_gear {
+            gear += 1;
+        } else if s.rpm < c.downshift_rpm && gear > 1 {
+            gear -= 1;
+        }
+        self.gear = gear;
+        gear
+    }
+}
+
+/// A slipping clutch while pulling away in first: fully pressed (0.5 of
+/// travel is the bite point) at standstill, released by 10 km/h.
+fn launch_clutch(s: &Sensors, gear: i32) -> f32 {
+    if gear == 1 && s.speed_x < 10.0 && s.speed_x >= 0.0 {
+        0.5 * (1.0 - s.speed_x / 10.0)
+    } else {
+        0.0
+    }
+}
+
+/// Points the focus beams where the track goes (degrees, -90..90).
+fn focus_toward_track(s: &Sensors) -> i32 {
+    let deg = s.angle.to_degrees();
+    // `as` saturates; `round` keeps it deterministic.
+    libm::roundf(deg.clamp(-90.0, 90.0)) as i32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn moving(speed: f32, rpm: f32) -> Sensors {
+        Sensors { speed_x: speed, rpm, cur_lap_time: 10.0, ..Sensors::IDLE }
+    }
+
+    #[test]
+    fn shifts_up_and_down_one_gear_at_a_time() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        assert_eq!(d.tick(&moving(50.0, 9500.0)).gear, 2);
+        assert_eq!(d.tick(&moving(60.0, 9500.0)).gear, 3);
+        assert_eq!(d.tick(&moving(60.0, 7000.0)).gear, 3);
+        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 2);
+        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 1);
+        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 1);
+    }
+
+    #[test]
+    fn standing_start_slips_the_clutch() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let a = d.tick(&Sensors { rpm: 1000.0, cur_lap_time: -0.5, ..Sensors::IDLE });
+        assert_eq!((a.gear, a.accel, a.clutch), (1, 1.0, 0.5));
+        assert_eq!(d.tick(&moving(20.0, 6000.0)).clutch, 0.0);
+    }
+
+    #[test]
+    fn steers_back_to_the_axis_and_brakes_for_walls() {
+        let d = Driver::new(None, DriverConfig::default());
+        let left = Sensors { track_pos: 0.8, ..moving(100.0, 6000.0) };
+        assert!(d.built_in(&left)[0] < 0.0, "right of the axis... steer right");
+        let wall = Sensors { track: [20.0; 19], ..moving(250.0, 9000.0) };
+        let [_, accel, brake] = d.built_in(&wall);
+        assert_eq!(accel, 0.0);
+        assert!(brake > 0.5);
+    }
+
+    #[test]
+    fn nan_sensors_get_a_gentle_stop() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let a = d.tick(&Sensors { angle: f32::NAN, ..moving(100.0, 6000.0) });
+        assert_eq!(d.last_source(), Source::Guard);
+        assert_eq!((a.accel, a.steer), (0.0, 0.0));
+        assert!(a.brake > 0.0 && a.gear >= 1);
+    }
+
+    #[test]
+    fn stuck_facing_the_wall_reverses_then_recovers() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let stuck = Sensors { angle: 1.2, ..moving(0.5, 2000.0) };
+        let mut reversed = false;
+        for _ in 0..30 {
+            let a = d.tick(&stuck);
+            reversed |= a.gear == -1;
+        }
+        assert!(reversed && d.last_source() == Source::Recovery);
+        let a = d.tick(&stuck);
+        assert!(a.steer < 0.0, "nose swings toward the track while reversing");
+        let aligned = Sensors { angle: 0.05, ..moving(-5.0, 2000.0) };
+        let a = d.tick(&aligned);
+        assert_eq!(d.last_source(), Source::BuiltIn);
+        assert_eq!(a.gear, 1);
+    }
+
+    #[test]
+    fn backwards_and_off_track_count_as_stuck() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let off = Sensors { track_pos: 1.5, track: [-1.0; 19], ..moving(0.0, 1000.0) };
+        for _ in 0..30 {
+            d.tick(&off);
+        }
+        assert_eq!(d.last_source(), Source::Recovery);
+    }
+
+    #[test]
+    fn focus_follows_the_track() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let a = d.tick(&Sensors { angle: -0.5, ..moving(100.0, 6000.0) });
+        assert_eq!(a.focus, -29);
+    }
+}

@@ -1,0 +1,86 @@
+//! Loading a model into the runtime and the paper's action refinement.
+
+use export::{Activation, Header, Layer, LayerShape, ModelFile, Network, Refinement, Role};
+use runtime::{model::STATE_ACTION_DIM, obs::OBS_DIM, policy::Scratch, Model, ModelError};
+
+fn affine(role: Role, inputs: u32, weights: Vec<f32>, bias: Vec<f32>) -> Network {
+    let outputs = bias.len() as u32;
+    let shape = LayerShape { inputs, outputs, activation: Activation::Identity };
+    Network { role, layers: vec![Layer { shape, weights, bias }] }
+}
+
+/// A policy whose action is a constant (0, 0.5, 0): zero weights, bias
+/// through SteerPedals (tanh 0 = 0, sigmoid 0 = 0.5, sigmoid -inf ~ 0).
+fn constant_policy() -> Network {
+    let mut p = affine(Role::Policy, OBS_DIM as u32, vec![0.0; OBS_DIM * 3], vec![0.0, 0.0, -30.0]);
+    p.layers[0].shape.activation = Activation::SteerPedals;
+    p
+}
+
+/// f^grad = (1, 0, 0) everywhere: "more steer is better".
+fn grad_toward_left() -> Network {
+    affine(Role::Grad, STATE_ACTION_DIM as u32, vec![0.0; STATE_ACTION_DIM * 3], vec![1.0, 0.0, 0.0])
+}
+
+/// f^Q = sign * steer.
+fn q_of_steer(sign: f32) -> Network {
+    let mut w = vec![0.0; STATE_ACTION_DIM];
+    w[OBS_DIM] = sign;
+    affine(Role::Q, STATE_ACTION_DIM as u32, w, vec![0.0])
+}
+
+fn bytes(networks: Vec<Network>, steps: u32) -> Vec<u8> {
+    let header = Header { refinement: Refinement { steps, alpha: 0.1 }, ..Header::default() };
+    export::encode(&ModelFile { header, networks }).unwrap()
+}
+
+fn act(file: &[u8]) -> [f32; 3] {
+    let mut buf = vec![0.0; export::weights_needed(file).unwrap()];
+    let model = Model::load(file, &mut buf).unwrap();
+    model.act(&[0.3; OBS_DIM], &mut Scratch::default())
+}
+
+#[test]
+fn no_grad_means_the_policy_action() {
+    let a = act(&bytes(vec![constant_policy()], 3));
+    assert_eq!(a[0], 0.0);
+    assert_eq!(a[1], 0.5);
+}
+
+#[test]
+fn k_steps_follow_f_grad_and_clip() {
+    let a = act(&bytes(vec![constant_policy(), grad_toward_left()], 3));
+    assert!((a[0] - 0.3).abs() < 1e-6, "{a:?}");
+    let a = act(&bytes(vec![constant_policy(), grad_toward_left()], 16));
+    assert_eq!(a[0], 1.0, "clipped at the bound");
+    let a = act(&bytes(vec![constant_policy(), grad_toward_left()], 0));
+    assert_eq!(a[0], 0.0, "K = 0 is off");
+}
+
+#[test]
+fn f_q_vetoes_steps_that_do_not_help() {
+    let agree = act(&bytes(vec![constant_policy(), grad_toward_left(), q_of_steer(1.0)], 2));
+    assert!((agree[0] - 0.2).abs() < 1e-6, "{agree:?}");
+    let veto = act(&bytes(vec![constant_policy(), grad_toward_left(), q_of_steer(-1.0)], 2));
+    assert_eq!(veto[0], 0.0);
+}
+
+#[test]
+fn wrong_shapes_for_a_role() {
+    let bad_grad = affine(Role::Grad, STATE_ACTION_DIM as u32, vec![0.0; STATE_ACTION_DIM * 2], vec![0.0; 2]);
+    let file = bytes(vec![constant_policy(), bad_grad], 1);
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Grad));
+    let small = Network::random(Role::Policy, &[10, 3], Activation::Relu, Activation::SteerPedals, 1);
+    let file = bytes(vec![small], 0);
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
+}
+
+#[test]
+fn other_obs_spec_is_refused() {
+    let header = Header { obs_spec_version: 2, ..Header::default() };
+    let file = export::encode(&ModelFile { header, networks: vec![constant_policy()] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::ObsSpec(2));
+}
