@@ -5,7 +5,6 @@
 use std::{
     cell::Cell,
     alloc::{GlobalAlloc, Layout, System},
-    io::{BufRead, BufReader},
     sync::atomic::{AtomicUsize, Ordering},
 };
 
@@ -47,11 +46,8 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn ten_thousand_ticks_allocate_nothing() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/data/torcs/g-track-1.scr-trace.gz");
-    let file = std::fs::File::open(path).unwrap();
-    let datagrams: Vec<Vec<u8>> = BufReader::new(flate2::read::GzDecoder::new(file))
-        .lines()
-        .map(Result::unwrap)
+    let datagrams: Vec<Vec<u8>> = tests::torcs_trace("g-track-1.scr-trace.gz")
+        .iter()
         .filter_map(|l| l.strip_prefix("S (").map(|rest| format!("({rest}\0").into_bytes()))
         .collect();
     let header = Header { refinement: Refinement { steps: 3, alpha: 0.05 }, ..Header::default() };

@@ -1,15 +1,8 @@
 //! Every line of the real TORCS 1.3.7 captures (tests/data/torcs/) parses,
 //! and the server-side emit reproduces each sensor message byte for byte.
 
-use std::io::{BufRead, BufReader};
-
 use runtime::scr::{self, ServerMessage};
-
-fn trace(name: &str) -> Vec<String> {
-    let path = format!("{}/../tests/data/torcs/{name}", env!("CARGO_MANIFEST_DIR"));
-    let file = std::fs::File::open(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    BufReader::new(flate2::read::GzDecoder::new(file)).lines().map(Result::unwrap).collect()
-}
+use tests::torcs_trace as trace;
 
 fn check(name: &str, expected_sensor_lines: usize) {
     let mut counts = [0usize; 3];
