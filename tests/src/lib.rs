@@ -9,3 +9,5 @@ pub fn torcs_trace(name: &str) -> Vec<String> {
     let file = std::fs::File::open(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     BufReader::new(flate2::read::GzDecoder::new(file)).lines().map(Result::unwrap).collect()
 }
+
+pub mod replay;

@@ -1,0 +1,446 @@
+//! The SCR client: identifies with a server (TORCS's SCR robot or `sim
+//! serve`), then answers every sensor message with the runtime's
+//! [`Driver`], always the newest one.
+//!
+//! The loop is the whole point of this crate: a server waits only about
+//! 10 ms for an answer and then reuses the last action, while late answers
+//! stay queued in the socket. A client that answers messages in order falls
+//! behind for good after one stall. So after every receive the socket is
+//! drained and only the newest datagram is answered; the others are counted
+//! as stale.
+
+use std::{
+    fmt, io,
+    net::{SocketAddr, UdpSocket},
+    time::{Duration, Instant},
+};
+
+use runtime::{
+    scr::{self, Init, ServerMessage, MAX_MESSAGE_LEN},
+    Driver,
+};
+use serde::Serialize;
+
+/// How the client runs.
+#[derive(Clone, Debug)]
+pub struct ClientConfig {
+    /// The server's address.
+    pub server: SocketAddr,
+    /// The init message (id and rangefinder angles).
+    pub init: Init,
+    /// Stop after this many answered ticks.
+    pub max_ticks: Option<u64>,
+    /// Per-tick compute budget, microseconds.
+    pub budget_us: u64,
+    /// Any tick over the budget ends the run with [`ClientError::OverBudget`].
+    pub strict: bool,
+    /// Give up identifying after this long (`None`: never).
+    pub connect_timeout: Option<Duration>,
+    /// Give up when the server is silent this long mid-race.
+    pub idle_timeout: Duration,
+}
+
+/// Why the client stopped early.
+#[derive(Debug)]
+pub enum ClientError {
+    /// A socket call failed.
+    Io(io::Error),
+    /// No `***identified***` within the connect timeout.
+    NoServer {
+        /// The address tried.
+        server: SocketAddr,
+        /// How long it tried.
+        waited: Duration,
+        /// The server refused the datagrams (nothing listens on the port).
+        refused: bool,
+    },
+    /// The server stopped sending mid-race.
+    ServerSilent(Duration),
+    /// A tick took longer than the budget under `--strict`.
+    OverBudget {
+        /// The tick (1-based).
+        tick: u64,
+        /// Its compute time, microseconds.
+        micros: u64,
+        /// What the run had done up to then.
+        summary: Box<Summary>,
+    },
+}
+
+impl fmt::Display for ClientError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ClientError::Io(e) => write!(f, "socket error: {e}"),
+            ClientError::NoServer { server, waited, refused } => {
+                write!(f, "no SCR server answered at {server} within {:.0} s", waited.as_secs_f64())?;
+                if *refused {
+                    f.write_str(" (connection refused: is TORCS or `sim serve` running on that port?)")?;
+                }
+                Ok(())
+            }
+            ClientError::ServerSilent(d) => {
+                write!(f, "the server sent nothing for {:.0} s", d.as_secs_f64())
+            }
+            ClientError::OverBudget { tick, micros, .. } => {
+                write!(f, "tick {tick} took {micros} us, over the budget (--strict)")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ClientError {}
+
+impl From<io::Error> for ClientError {
+    fn from(e: io::Error) -> Self {
+        ClientError::Io(e)
+    }
+}
+
+/// Why the run ended normally.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndReason {
+    /// The server sent `***shutdown***`.
+    Shutdown,
+    /// `--max-ticks` reached.
+    MaxTicks,
+}
+
+/// Percentiles of the per-tick compute time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ComputeTime {
+    /// Median, microseconds.
+    pub p50_us: f64,
+    /// 99th percentile, microseconds.
+    pub p99_us: f64,
+    /// Maximum, microseconds.
+    pub max_us: f64,
+}
+
+/// What the run did, printed at exit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Summary {
+    /// Sensor messages answered.
+    pub ticks: u64,
+    /// Laps completed.
+    pub laps: usize,
+    /// Each completed lap's time, s.
+    pub lap_times: Vec<f64>,
+    /// The fastest lap, s.
+    pub best_lap: Option<f64>,
+    /// Damage at the end.
+    pub damage: f64,
+    /// Largest |trackPos| seen (over 1 means off the track).
+    pub max_abs_track_pos: f64,
+    /// Ticks the server ran without our answer (gaps in curLapTime).
+    pub server_timeouts: u64,
+    /// Datagrams dropped because a newer one was already queued.
+    pub stale_dropped: u64,
+    /// Races restarted by the server.
+    pub restarts: u64,
+    /// Ticks whose compute time exceeded the budget.
+    pub over_budget: u64,
+    /// The budget, microseconds.
+    pub budget_us: u64,
+    /// parse + driver + emit time per tick.
+    pub compute: ComputeTime,
+    /// Why the run ended.
+    pub ended_by: Option<EndReason>,
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "ticks            {}", self.ticks)?;
+        let laps: Vec<String> = self.lap_times.iter().map(|t| format!("{t:.3}")).collect();
+        writeln!(f, "laps             {} [{}]", self.laps, laps.join(", "))?;
+        match self.best_lap {
+            Some(b) => writeln!(f, "best lap         {b:.3} s")?,
+            None => writeln!(f, "best lap         -")?,
+        }
+        writeln!(f, "damage           {}", self.damage)?;
+        writeln!(f, "max |trackPos|   {:.3}", self.max_abs_track_pos)?;
+        writeln!(f, "server timeouts  {}", self.server_timeouts)?;
+        writeln!(f, "stale dropped    {}", self.stale_dropped)?;
+        writeln!(f, "restarts         {}", self.restarts)?;
+        let c = &self.compute;
+        writeln!(
+            f,
+            "compute us       p50 {:.1}  p99 {:.1}  max {:.1}  ({} ticks over {} us)",
+            c.p50_us, c.p99_us, c.max_us, self.over_budget, self.budget_us
+        )?;
+        if let Some(end) = self.ended_by {
+            write!(f, "ended by         {end:?}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Per-tick latencies in 0.1 us buckets up to 100 ms, so a run of any length
+/// keeps a fixed-size record and exact-enough percentiles.
+struct Latencies {
+    buckets: Vec<u32>,
+    count: u64,
+    max: Duration,
+}
+
+impl Latencies {
+    const BUCKET_NS: u128 = 100;
+    const BUCKETS: usize = 1_000_000;
+
+    fn new() -> Self {
+        Latencies { buckets: vec![0; Self::BUCKETS], count: 0, max: Duration::ZERO }
+    }
+
+    fn record(&mut self, d: Duration) {
+        let i = ((d.as_nanos() / Self::BUCKET_NS) as usize).min(Self::BUCKETS - 1);
+        self.buckets[i] += 1;
+        self.count += 1;
+        self.max = self.max.max(d);
+    }
+
+    fn percentile_us(&self, p: f64) -> f64 {
+        if self.count == 0 {
+            return 0.0;
+        }
+        let rank = ((p * self.count as f64).ceil() as u64).max(1);
+        let mut seen = 0u64;
+        for (i, &n) in self.buckets.iter().enumerate() {
+            seen += n as u64;
+            if seen >= rank {
+                return (i as u128 * Self::BUCKET_NS) as f64 / 1000.0;
+            }
+        }
+        self.max.as_secs_f64() * 1e6
+    }
+
+    fn summary(&self) -> ComputeTime {
+        ComputeTime {
+            p50_us: self.percentile_us(0.50),
+            p99_us: self.percentile_us(0.99),
+            max_us: self.max.as_secs_f64() * 1e6,
+        }
+    }
+}
+
+/// Follows laps, damage and gaps from the sensor stream.
+#[derive(Default)]
+struct RaceLog {
+    summary: Summary,
+    last_lap_clock: Option<f32>,
+}
+
+impl RaceLog {
+    /// One control period of race time, s.
+    const TICK_S: f32 = 0.02;
+
+    fn observe(&mut self, s: &scr::Sensors) {
+        let sum = &mut self.summary;
+        if let Some(prev) = self.last_lap_clock {
+            let delta = s.cur_lap_time - prev;
+            if s.cur_lap_time < prev - 1.0 {
+                // The lap clock restarted: a lap is complete.
+                sum.lap_times.push(s.last_lap_time as f64);
+                sum.laps += 1;
+                sum.best_lap = sum.lap_times.iter().copied().reduce(f64::min);
+            } else if prev >= 0.0 && delta > 1.5 * Self::TICK_S {
+                // TORCS skips one period when the clock crosses 0 at the
+                // start; elsewhere a gap is ticks the server ran without us.
+                sum.server_timeouts += ((delta / Self::TICK_S).round() as u64).saturating_sub(1);
+            }
+        }
+        self.last_lap_clock = Some(s.cur_lap_time);
+        sum.damage = s.damage as f64;
+        if s.track_pos.is_finite() {
+            sum.max_abs_track_pos = sum.max_abs_track_pos.max(s.track_pos.abs() as f64);
+        }
+    }
+}
+
+/// The client: a connected socket plus the run's records.
+pub struct Client {
+    socket: UdpSocket,
+    config: ClientConfig,
+    buf: Vec<u8>,
+    newest: Vec<u8>,
+}
+
+impl Client {
+    /// Opens a socket connected to the server.
+    pub fn connect(config: ClientConfig) -> Result<Client, ClientError> {
+        let local: SocketAddr = if config.server.is_ipv4() {
+            ([0, 0, 0, 0], 0).into()
+        } else {
+            (std::net::Ipv6Addr::UNSPECIFIED, 0).into()
+        };
+        let socket = UdpSocket::bind(local)?;
+        socket.connect(config.server)?;
+        Ok(Client { socket, config, buf: vec![0; MAX_MESSAGE_LEN + 1], newest: Vec::with_capacity(MAX_MESSAGE_LEN + 1) })
+    }
+
+    /// Sends the init once a second until the server says `***identified***`.
+    pub fn identify(&mut self) -> Result<(), ClientError> {
+        let mut init = [0u8; 512];
+        let n = self.config.init.emit(&mut init).map_err(|e| io::Error::other(e.to_string()))?;
+        let started = Instant::now();
+        let mut refused = false;
+        self.socket.set_read_timeout(Some(Duration::from_millis(1000)))?;
+        loop {
+            if let Some(limit) = self.config.connect_timeout {
+                if started.elapsed() >= limit {
+                    return Err(ClientError::NoServer { server: self.config.server, waited: limit, refused });
+                }
+            }
+            match self.socket.send(&init[..n]) {
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => refused = true,
+                Err(e) => return Err(e.into()),
+            }
+            let deadline = Instant::now() + Duration::from_millis(1000);
+            while Instant::now() < deadline {
+                match self.socket.recv(&mut self.buf) {
+                    Ok(len) => {
+                        if let Ok(ServerMessage::Identified) = ServerMessage::parse(&self.buf[..len]) {
+                            return Ok(());
+                        }
+                    }
+                    Err(e) if is_timeout(&e) => break,
+                    Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => {
+                        refused = true;
+                        // Nobody listens yet; wait out the second before resending.
+                        std::thread::sleep(deadline.saturating_duration_since(Instant::now()));
+                        break;
+                    }
+                    Err(e) => return Err(e.into()),
+                }
+            }
+        }
+    }
+
+    /// Blocks for the next datagram, then drains the socket and keeps only
+    /// the newest (see [`Client::newest`]); returns how many older ones it
+    /// dropped.
+    pub fn receive_newest(&mut self) -> Result<u64, ClientError> {
+        self.socket.set_read_timeout(Some(self.config.idle_timeout))?;
+        let len = match self.socket.recv(&mut self.buf) {
+            Ok(len) => len,
+            Err(e) if is_timeout(&e) => return Err(ClientError::ServerSilent(self.config.idle_timeout)),
+            Err(e) => return Err(e.into()),
+        };
+        self.newest.clear();
+        self.newest.extend_from_slice(&self.buf[..len]);
+        self.socket.set_nonblocking(true)?;
+        let mut dropped = 0;
+        let drained = loop {
+            match self.socket.recv(&mut self.buf) {
+                Ok(len) => {
+                    dropped += 1;
+                    self.newest.clear();
+                    self.newest.extend_from_slice(&self.buf[..len]);
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break Ok(()),
+                Err(e) => break Err(e),
+            }
+        };
+        self.socket.set_nonblocking(false)?;
+        drained?;
+        Ok(dropped)
+    }
+
+    /// The datagram [`Client::receive_newest`] kept.
+    pub fn newest(&self) -> &[u8] {
+        &self.newest
+    }
+
+    /// Identifies, then drives until `***shutdown***` or `max_ticks`.
+    pub fn run(&mut self, driver: &mut Driver<'_>) -> Result<Summary, ClientError> {
+        self.identify()?;
+        let mut log = RaceLog::default();
+        log.summary.budget_us = self.config.budget_us;
+        let mut latencies = Latencies::new();
+        let budget = Duration::from_micros(self.config.budget_us);
+        let mut out = [0u8; 256];
+        loop {
+            if self.config.max_ticks.is_some_and(|m| log.summary.ticks >= m) {
+                log.summary.ended_by = Some(EndReason::MaxTicks);
+                break;
+            }
+            log.summary.stale_dropped += self.receive_newest()?;
+            let started = Instant::now();
+            let sensors = match ServerMessage::parse(&self.newest) {
+                Ok(ServerMessage::Sensors(s)) => s,
+                Ok(ServerMessage::Shutdown) => {
+                    log.summary.ended_by = Some(EndReason::Shutdown);
+                    break;
+                }
+                Ok(ServerMessage::Restart) => {
+                    log.summary.restarts += 1;
+                    log.last_lap_clock = None;
+                    driver.reset();
+                    self.identify()?;
+                    continue;
+                }
+                // A late `***identified***` or a datagram we cannot read:
+                // nothing to answer.
+                Ok(ServerMessage::Identified) | Err(_) => continue,
+            };
+            let action = driver.tick(&sensors);
+            let len = action.emit(&mut out).map_err(|e| io::Error::other(e.to_string()))?;
+            let elapsed = started.elapsed();
+            self.socket.send(&out[..len])?;
+            log.summary.ticks += 1;
+            log.observe(&sensors);
+            latencies.record(elapsed);
+            if elapsed > budget {
+                log.summary.over_budget += 1;
+                if self.config.strict {
+                    log.summary.compute = latencies.summary();
+                    return Err(ClientError::OverBudget {
+                        tick: log.summary.ticks,
+                        micros: elapsed.as_micros() as u64,
+                        summary: Box::new(log.summary),
+                    });
+                }
+            }
+        }
+        log.summary.compute = latencies.summary();
+        Ok(log.summary)
+    }
+}
+
+fn is_timeout(e: &io::Error) -> bool {
+    matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles() {
+        let mut l = Latencies::new();
+        for us in 1..=100 {
+            l.record(Duration::from_micros(us));
+        }
+        let s = l.summary();
+        assert_eq!((s.p50_us, s.p99_us, s.max_us), (50.0, 99.0, 100.0));
+    }
+
+    #[test]
+    fn laps_and_gaps_from_the_lap_clock() {
+        let mut log = RaceLog::default();
+        let mut s = scr::Sensors::IDLE;
+        for t in [-0.042, -0.022, 0.018, 0.038, 0.058, 0.138] {
+            s.cur_lap_time = t;
+            log.observe(&s);
+        }
+        log.last_lap_clock = Some(75.12);
+        for (t, last) in [(75.14, 0.0), (0.016, 75.146)] {
+            s.cur_lap_time = t;
+            s.last_lap_time = last;
+            log.observe(&s);
+        }
+        assert_eq!(log.summary.server_timeouts, 3, "0.058 -> 0.138 skips 3 ticks; the start gap is TORCS's");
+        assert_eq!(log.summary.lap_times, vec![75.146f32 as f64]);
+        assert_eq!(log.summary.best_lap, Some(75.146f32 as f64));
+    }
+}
