@@ -239,7 +239,7 @@ fn decode<'a>(bytes: &'a [u8], mut sink: Sink<'_>) -> Result<LoadedModel<'a>, Lo
     let error = state.error;
     let weights_used = state.cursor;
     match (parsed, rest) {
-        (Ok((header, networks)), Ok(rest)) if rest.is_empty() => {
+        (Ok((header, networks)), Ok([])) => {
             if networks[Role::Policy.index()].is_none() {
                 return Err(LoadError::MissingPolicy);
             }

@@ -53,8 +53,10 @@ impl Action {
         }
     }
 
-    /// Writes the action in the canonical order with `%g` numbers (no NUL;
-    /// the server reads up to the datagram's end). Returns its length.
+    /// Writes the action in the canonical order (no NUL; the server reads up
+    /// to the datagram's end). Floats are written in the shortest form that
+    /// reads back exactly, so the server gets the bits the driver chose.
+    /// Returns the length.
     pub fn emit(&self, buf: &mut [u8]) -> Result<usize, EmitError> {
         let mut w = Writer::new(buf);
         for (name, value) in [("accel", self.accel), ("brake", self.brake)] {
@@ -81,7 +83,7 @@ fn float_group(w: &mut Writer<'_>, name: &str, v: f32) -> Result<(), EmitError> 
     w.bytes(b"(")?;
     w.bytes(name.as_bytes())?;
     w.bytes(b" ")?;
-    w.float(v)?;
+    w.float_exact(v)?;
     w.bytes(b")")
 }
 

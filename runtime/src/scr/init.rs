@@ -75,7 +75,7 @@ impl Init {
         w.bytes(b"(init")?;
         for a in self.angles {
             w.bytes(b" ")?;
-            w.float(a)?;
+            w.float_exact(a)?;
         }
         w.bytes(b")")?;
         Ok(w.len())

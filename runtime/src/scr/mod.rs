@@ -10,8 +10,11 @@
 //!
 //! * groups come in any order; bytes between groups are ignored, so are
 //!   groups with unknown names; the first occurrence of a name wins;
-//! * numbers are C++ `operator<<` output with precision 6 (`%g`): exponents
-//!   such as `-1.14492e-06` and negative zero occur;
+//! * the server writes numbers as C++ `operator<<` with precision 6 (`%g`):
+//!   exponents such as `-1.14492e-06` and negative zero occur, and
+//!   [`emit_sensors`] writes them the same way, byte for byte; clients
+//!   ([`emit_action`], [`emit_init`]) write the shortest exact form instead,
+//!   so nothing the driver computes is rounded away;
 //! * a message ends at its first NUL or at the end of the datagram.
 //!
 //! # Panic and allocation contract
@@ -213,6 +216,8 @@ fn trim_start(bytes: &[u8]) -> &[u8] {
 
 /// What the server sends a client: a special word or a sensor message.
 #[derive(Clone, Copy, Debug, PartialEq)]
+// No allocator to box into: the sensors travel by value, 320 bytes on the stack.
+#[allow(clippy::large_enum_variant)]
 pub enum ServerMessage {
     /// `***identified***`: the init was accepted.
     Identified,

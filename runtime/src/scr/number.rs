@@ -69,7 +69,7 @@ impl<'b> Writer<'b> {
         let sci = &sci[..sci_len];
         let e_at = sci.iter().position(|&b| b == b'e').ok_or(EmitError)?;
         let exp = parse_i32(&sci[e_at + 1..]).ok_or(EmitError)?;
-        if exp < -4 || exp >= PRECISION {
+        if !(-4..PRECISION).contains(&exp) {
             self.bytes(strip_zeros(&sci[..e_at]))?;
             let sign = if exp < 0 { '-' } else { '+' };
             write!(self, "e{sign}{:02}", exp.unsigned_abs()).map_err(|_| EmitError)
@@ -80,6 +80,19 @@ impl<'b> Writer<'b> {
             let n = f.len();
             self.bytes(strip_zeros(&fixed[..n]))
         }
+    }
+}
+
+impl Writer<'_> {
+    /// The shortest text that reads back as exactly `v`: what a client sends,
+    /// so an action reaches the server bit for bit (`%g` would keep 6 digits).
+    /// Plain decimals in 1e-5..1e7, exponent form outside.
+    pub(crate) fn float_exact(&mut self, v: f32) -> Result<(), EmitError> {
+        if !v.is_finite() || v == 0.0 {
+            return self.float(v);
+        }
+        let r = if (1e-5..1e7).contains(&v.abs()) { write!(self, "{v}") } else { write!(self, "{v:e}") };
+        r.map_err(|_| EmitError)
     }
 }
 
@@ -152,6 +165,17 @@ mod tests {
         assert_eq!(parse_i32(b"-1.0"), Some(-1));
         assert_eq!(parse_i32(b"nan"), None);
         assert_eq!(parse_i32(b"1e20"), None);
+    }
+
+    #[test]
+    fn exact_floats_read_back_bit_for_bit() {
+        for v in [-5.000007f32, 0.1, 1e-30, -3.4e38, 123456.79, 1e-5, 9999999.0, f32::MIN_POSITIVE] {
+            let mut buf = [0u8; 32];
+            let mut w = Writer::new(&mut buf);
+            w.float_exact(v).unwrap();
+            let n = w.len();
+            assert_eq!(parse_f32(&buf[..n]).map(f32::to_bits), Some(v.to_bits()), "{v:e}");
+        }
     }
 
     #[test]

@@ -1,0 +1,54 @@
+# One entry point for set-up, tests, benchmarks and fuzzing. Every target
+# installs what it needs itself (idempotent, quick when already there).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+CARGO ?= cargo
+FUZZ_SECONDS ?= 60
+NO_STD_TARGET := thumbv7em-none-eabi
+
+.PHONY: help setup test check-no-std lint fuzz fuzz-smoke bench demo
+
+help:
+	@echo "make demo    train, export and drive (needs the simulator, issue 3: not yet)"
+	@echo "make test    every test: cargo test, no_std proof, clippy, 15 s fuzz per target"
+	@echo "make bench   criterion benchmarks of the per-tick path"
+	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
+
+# Toolchain pieces: the bare-metal target (the no_std proof), clippy, a C++
+# compiler for libFuzzer, and cargo-fuzz.
+setup:
+	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
+	@rustup target list --installed | grep -qx $(NO_STD_TARGET) || rustup target add $(NO_STD_TARGET)
+	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
+	@command -v c++ >/dev/null || { apt-get update -qq && apt-get install -y -qq g++; }
+	@command -v zcat >/dev/null || { apt-get update -qq && apt-get install -y -qq gzip; }
+	@command -v cargo-fuzz >/dev/null || $(CARGO) install cargo-fuzz --locked
+
+test: setup
+	$(CARGO) test --workspace
+	$(MAKE) --no-print-directory check-no-std lint
+	scripts/fuzz.sh 15
+
+# The runtime really is no_std: it builds for a bare-metal target with each
+# backend, and no crate in its dependency tree has its `std` feature on.
+check-no-std:
+	$(CARGO) build -q -p runtime --target $(NO_STD_TARGET)
+	$(CARGO) build -q -p runtime --target $(NO_STD_TARGET) --no-default-features --features nalgebra
+	@if $(CARGO) tree -p runtime --features nalgebra -e features | grep -F '"std"'; then \
+	  echo "runtime's tree has a std feature on" >&2; exit 1; fi
+	@echo "runtime: no_std on $(NO_STD_TARGET), no std feature in its tree"
+
+lint:
+	$(CARGO) clippy --workspace --all-targets -q -- -D warnings
+	cd fuzz && $(CARGO) clippy -q -- -D warnings
+
+fuzz: setup
+	scripts/fuzz.sh $(FUZZ_SECONDS)
+
+bench: setup
+	$(CARGO) bench -p tests --bench tick
+
+demo:
+	@echo "make demo needs the embedded simulator and the trainer (issues 3 and 4), which are not built yet." >&2
+	@echo "Today: 'make test', 'make bench', and 'cargo run -p bot -- --server HOST:3001' against a running SCR server." >&2
+	@exit 2

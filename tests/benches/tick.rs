@@ -1,0 +1,123 @@
+//! The per-tick latency budget: one full tick (parse -> encode -> forward ->
+//! driver -> emit) and the forward pass alone, for a 29-300-600-3 policy, on
+//! each backend next to plain nested loops, measured in the same run.
+//!
+//! criterion measures the means; a second pass times 20,000 single calls
+//! per case and prints median and p99, the numbers a deadline cares about.
+
+use std::{hint::black_box, time::Instant};
+
+use criterion::{criterion_group, Criterion};
+use export::{Activation, Header, ModelFile, Network, Role};
+use runtime::{
+    obs::{self, OBS_DIM},
+    policy::{Backend, Scratch},
+    scr, Driver, DriverConfig, Model,
+};
+
+struct Fixture {
+    bytes: Vec<u8>,
+    datagrams: Vec<Vec<u8>>,
+}
+
+impl Fixture {
+    fn new() -> Fixture {
+        let policy = Network::random(Role::Policy, &[29, 300, 600, 3], Activation::Relu, Activation::SteerPedals, 7);
+        let bytes = export::encode(&ModelFile { header: Header::default(), networks: vec![policy] }).unwrap();
+        let datagrams = tests::replay::sensor_datagrams("g-track-1.scr-trace.gz");
+        Fixture { bytes, datagrams }
+    }
+
+    fn weights(&self) -> Vec<f32> {
+        vec![0.0; export::weights_needed(&self.bytes).unwrap()]
+    }
+}
+
+fn full_tick(driver: &mut Driver<'_>, datagram: &[u8], out: &mut [u8]) -> usize {
+    let sensors = scr::parse_sensors(datagram).unwrap();
+    let action = driver.tick(&sensors);
+    scr::emit_action(&action, out).unwrap()
+}
+
+fn benches(c: &mut Criterion) {
+    let f = Fixture::new();
+    let obs: Vec<[f32; OBS_DIM]> =
+        f.datagrams.iter().take(256).map(|d| obs::encode(&scr::parse_sensors(d).unwrap())).collect();
+    for &backend in Backend::ALL {
+        let mut weights = f.weights();
+        let model = Model::load(&f.bytes, &mut weights).unwrap().with_backend(backend);
+        let mut scratch = Scratch::default();
+        let mut i = 0;
+        c.bench_function(&format!("forward/{backend:?}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % obs.len();
+                black_box(model.policy_action(black_box(&obs[i]), &mut scratch))
+            })
+        });
+        let mut driver = Driver::new(Some(model), DriverConfig::default());
+        let mut out = [0u8; 256];
+        let mut k = 0;
+        c.bench_function(&format!("tick/{backend:?}"), |b| {
+            b.iter(|| {
+                k = (k + 1) % f.datagrams.len();
+                black_box(full_tick(&mut driver, black_box(&f.datagrams[k]), &mut out))
+            })
+        });
+    }
+}
+
+/// Times `n` single calls; returns (median, p99) in microseconds.
+fn percentiles(n: usize, mut call: impl FnMut(usize)) -> (f64, f64) {
+    for i in 0..n / 10 {
+        call(i); // warm caches and branch predictors
+    }
+    let mut samples: Vec<f64> = (0..n)
+        .map(|i| {
+            let t = Instant::now();
+            call(i);
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    (samples[n / 2], samples[n * 99 / 100])
+}
+
+fn report() {
+    let f = Fixture::new();
+    let n = 20_000;
+    println!("\nper-call latency, {n} samples each (29-300-600-3 policy)");
+    println!("{:<26} {:>10} {:>10}", "case", "median us", "p99 us");
+    let mut medians = Vec::new();
+    for &backend in Backend::ALL {
+        let mut weights = f.weights();
+        let model = Model::load(&f.bytes, &mut weights).unwrap().with_backend(backend);
+        let mut scratch = Scratch::default();
+        let obs: Vec<[f32; OBS_DIM]> =
+            f.datagrams.iter().take(256).map(|d| obs::encode(&scr::parse_sensors(d).unwrap())).collect();
+        let (m, p) = percentiles(n, |i| {
+            black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
+        });
+        println!("{:<26} {:>10.2} {:>10.2}", format!("forward/{backend:?}"), m, p);
+        medians.push((backend, m));
+        let mut driver = Driver::new(Some(model), DriverConfig::default());
+        let mut out = [0u8; 256];
+        let (m, p) = percentiles(n, |i| {
+            black_box(full_tick(&mut driver, black_box(&f.datagrams[i % f.datagrams.len()]), &mut out));
+        });
+        println!("{:<26} {:>10.2} {:>10.2}", format!("tick/{backend:?}"), m, p);
+    }
+    let reference = medians.iter().find(|(b, _)| *b == Backend::Reference).map(|m| m.1).unwrap();
+    for (backend, m) in &medians {
+        if *backend != Backend::Reference {
+            println!("forward speed-up of {backend:?} over nested loops: {:.1}x", reference / m);
+        }
+    }
+}
+
+criterion_group!(tick_benches, benches);
+
+fn main() {
+    tick_benches();
+    Criterion::default().configure_from_args().final_summary();
+    report();
+}
