@@ -1,0 +1,301 @@
+//! Track geometry: TORCS's sub-segments as exact lines and circular arcs.
+//!
+//! A track is a ring of segments laid end to end from the origin, heading
+//! +x with +y to the left, as TORCS's `CreateSegRing` (track4.cpp) lays them.
+//! Each XML segment is split into `profil steps` sub-segments (or
+//! `length / profil steps length + 1`); a spiral (`end radius`) steps its
+//! radius from sub-segment to sub-segment. The SCR sensors are defined on
+//! these sub-segments, so the simulator keeps them too.
+//!
+//! Coordinates along the track: `dist` from the start line along the centre
+//! line, `to_middle` from the centre line, positive to the left (SCR's
+//! `trackPos = to_middle / (width / 2)`).
+
+mod load;
+mod raycast;
+
+pub use load::{bundled_tracks_dir, torcs_data_dir, TrackError};
+
+use std::f64::consts::PI;
+
+/// The shape of a segment.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A straight line.
+    Straight,
+    /// An arc turning left (counter-clockwise).
+    Left,
+    /// An arc turning right.
+    Right,
+}
+
+/// Grip of a surface (TORCS `friction`, `rolling resistance`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Tyre friction multiplier (asphalt 1.2, grass 0.4).
+    pub friction: f64,
+    /// Rolling resistance coefficient.
+    pub rolling_resistance: f64,
+}
+
+impl Surface {
+    /// TORCS's defaults for a surface with no values (track4.cpp).
+    pub const DEFAULT: Surface = Surface { friction: 0.8, rolling_resistance: 0.001 };
+}
+
+/// A strip beside the main track, up to its barrier.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Side {
+    /// Width, m (0 when there is none: the barrier is at the track edge).
+    pub width: f64,
+    /// Its surface.
+    pub surface: Surface,
+}
+
+/// One sub-segment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    /// Index in the ring.
+    pub index: usize,
+    /// The XML segment it comes from.
+    pub name: std::sync::Arc<str>,
+    /// Line or arc.
+    pub kind: Kind,
+    /// Distance of its start from the start line, m.
+    pub start_dist: f64,
+    /// Centre-line length, m.
+    pub length: f64,
+    /// Main track width, m.
+    pub width: f64,
+    /// Centre line at the start, world m.
+    pub start: [f64; 2],
+    /// Heading at the start, rad (0 = +x).
+    pub heading: f64,
+    /// Centre-line radius, m (arcs only).
+    pub radius: f64,
+    /// Angle turned, rad (arcs only).
+    pub arc: f64,
+    /// Centre of the arc, world m (arcs only).
+    pub center: [f64; 2],
+    /// Main track surface.
+    pub surface: Surface,
+    /// Strips beside it: left, right.
+    pub sides: [Side; 2],
+}
+
+/// A point in track coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackPos {
+    /// Sub-segment index.
+    pub segment: usize,
+    /// Distance along the segment's centre line from its start, m.
+    pub along: f64,
+    /// Offset from the centre line, m, + left.
+    pub to_middle: f64,
+}
+
+/// Where the start grid puts cars (TORCS `Starting Grid`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Grid {
+    /// Cars side by side in a row.
+    pub rows: usize,
+    /// Distance of the first car behind the start line, m.
+    pub distance_to_start: f64,
+    /// Distance between rows, m.
+    pub distance_between_columns: f64,
+    /// Stagger within a row, m.
+    pub offset_within_column: f64,
+    /// Pole on the left (+1) or the right (-1).
+    pub pole_side: f64,
+}
+
+impl Default for Grid {
+    /// What TORCS's practice and quick race use (config/raceman): the real
+    /// capture starts 25 m behind the line, 1/3 of the width left of centre.
+    fn default() -> Self {
+        Grid { rows: 2, distance_to_start: 25.0, distance_between_columns: 20.0, offset_within_column: 10.0, pole_side: 1.0 }
+    }
+}
+
+/// A loaded track.
+#[derive(Clone, Debug)]
+pub struct Track {
+    /// Display name (`Header/name`).
+    pub name: String,
+    /// Category: road, oval, dirt.
+    pub category: String,
+    /// Centre-line length of a lap, m.
+    pub length: f64,
+    /// Sub-segments, in driving order.
+    pub segments: Vec<Segment>,
+    /// Start grid.
+    pub grid: Grid,
+    /// Sub-segment at each metre of `dist`, so lookups are O(1).
+    by_metre: Vec<u32>,
+}
+
+/// Wraps an angle to [-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    let mut a = a % (2.0 * PI);
+    if a > PI {
+        a -= 2.0 * PI;
+    } else if a < -PI {
+        a += 2.0 * PI;
+    }
+    a
+}
+
+impl Segment {
+    fn left_normal(heading: f64) -> [f64; 2] {
+        [-heading.sin(), heading.cos()]
+    }
+
+    /// Heading of the centre line `along` metres in.
+    pub fn heading_at(&self, along: f64) -> f64 {
+        match self.kind {
+            Kind::Straight => self.heading,
+            Kind::Left => self.heading + along / self.radius,
+            Kind::Right => self.heading - along / self.radius,
+        }
+    }
+
+    /// World position of a track position on this segment.
+    pub fn world(&self, along: f64, to_middle: f64) -> [f64; 2] {
+        match self.kind {
+            Kind::Straight => {
+                let n = Self::left_normal(self.heading);
+                let (c, s) = (self.heading.cos(), self.heading.sin());
+                [self.start[0] + along * c + to_middle * n[0], self.start[1] + along * s + to_middle * n[1]]
+            }
+            Kind::Left => {
+                let h = self.heading_at(along);
+                let r = self.radius - to_middle;
+                [self.center[0] + r * h.sin(), self.center[1] - r * h.cos()]
+            }
+            Kind::Right => {
+                let h = self.heading_at(along);
+                let r = self.radius + to_middle;
+                [self.center[0] - r * h.sin(), self.center[1] + r * h.cos()]
+            }
+        }
+    }
+
+    /// Local coordinates (along, to_middle) of a world point, relative to this
+    /// segment (along may fall outside 0..length).
+    pub fn local(&self, p: [f64; 2]) -> (f64, f64) {
+        match self.kind {
+            Kind::Straight => {
+                let d = [p[0] - self.start[0], p[1] - self.start[1]];
+                let n = Self::left_normal(self.heading);
+                (d[0] * self.heading.cos() + d[1] * self.heading.sin(), d[0] * n[0] + d[1] * n[1])
+            }
+            Kind::Left => {
+                let v = [p[0] - self.center[0], p[1] - self.center[1]];
+                let r = v[0].hypot(v[1]);
+                let h = v[0].atan2(-v[1]);
+                (wrap_angle(h - self.heading) * self.radius, self.radius - r)
+            }
+            Kind::Right => {
+                let v = [p[0] - self.center[0], p[1] - self.center[1]];
+                let r = v[0].hypot(v[1]);
+                let h = (-v[0]).atan2(v[1]);
+                (wrap_angle(self.heading - h) * self.radius, r - self.radius)
+            }
+        }
+    }
+}
+
+impl Track {
+    /// Builds the ring's lookup tables; `segments` must be laid end to end.
+    pub(crate) fn new(name: String, category: String, segments: Vec<Segment>, grid: Grid) -> Track {
+        let length = segments.iter().map(|s| s.length).sum();
+        let metres = (length as f64).ceil() as usize + 1;
+        let mut by_metre = Vec::with_capacity(metres);
+        let mut seg = 0;
+        for m in 0..metres {
+            let d = m as f64;
+            while seg + 1 < segments.len() && segments[seg + 1].start_dist <= d {
+                seg += 1;
+            }
+            by_metre.push(seg as u32);
+        }
+        Track { name, category, length, segments, grid, by_metre }
+    }
+
+    /// The sub-segment holding `dist` (wrapped into the lap).
+    pub fn segment_at(&self, dist: f64) -> usize {
+        let d = dist.rem_euclid(self.length);
+        let mut i = self.by_metre[(d as usize).min(self.by_metre.len() - 1)] as usize;
+        while i + 1 < self.segments.len() && self.segments[i + 1].start_dist <= d {
+            i += 1;
+        }
+        i
+    }
+
+    /// Track position of a distance and offset.
+    pub fn pos_at(&self, dist: f64, to_middle: f64) -> TrackPos {
+        let segment = self.segment_at(dist);
+        let along = dist.rem_euclid(self.length) - self.segments[segment].start_dist;
+        TrackPos { segment, along, to_middle }
+    }
+
+    /// The next and the previous sub-segment in the ring.
+    pub fn next(&self, i: usize) -> usize {
+        (i + 1) % self.segments.len()
+    }
+
+    /// The previous sub-segment.
+    pub fn prev(&self, i: usize) -> usize {
+        (i + self.segments.len() - 1) % self.segments.len()
+    }
+
+    /// Distance from the start line of a track position.
+    pub fn dist(&self, pos: &TrackPos) -> f64 {
+        (self.segments[pos.segment].start_dist + pos.along).rem_euclid(self.length)
+    }
+
+    /// Projects a world point, starting from a nearby sub-segment `hint` (the
+    /// car's previous one): walks forward or back while the point is beyond
+    /// the segment's ends, so a moving car costs O(1) per query.
+    pub fn locate(&self, p: [f64; 2], hint: usize) -> TrackPos {
+        let mut i = hint % self.segments.len();
+        // A lap's worth of steps bounds the walk even for a teleported point.
+        for _ in 0..self.segments.len() {
+            let seg = &self.segments[i];
+            let (along, to_middle) = seg.local(p);
+            if along < 0.0 {
+                let prev = self.prev(i);
+                // Stop if stepping back would just step forward again.
+                let (pa, _) = self.segments[prev].local(p);
+                if pa > self.segments[prev].length {
+                    return TrackPos { segment: i, along: 0.0, to_middle };
+                }
+                i = prev;
+            } else if along > seg.length {
+                let next = self.next(i);
+                let (na, _) = self.segments[next].local(p);
+                if na < 0.0 {
+                    return TrackPos { segment: i, along: seg.length, to_middle };
+                }
+                i = next;
+            } else {
+                return TrackPos { segment: i, along, to_middle };
+            }
+        }
+        let (along, to_middle) = self.segments[i].local(p);
+        TrackPos { segment: i, along: along.clamp(0.0, self.segments[i].length), to_middle }
+    }
+
+    /// World position and heading of the `k`-th grid slot (0 = pole).
+    pub fn grid_slot(&self, k: usize) -> ([f64; 2], f64) {
+        let g = &self.grid;
+        let rows = g.rows.max(1);
+        let (row, col) = (k / rows, k % rows);
+        let behind = g.distance_to_start + row as f64 * g.distance_between_columns + col as f64 * g.offset_within_column;
+        let width = self.segments[self.segment_at(self.length - behind)].width;
+        let to_middle = g.pole_side * (width / 2.0 - (col as f64 + 1.0) * width / (rows as f64 + 1.0));
+        let pos = self.pos_at(self.length - behind, to_middle);
+        let seg = &self.segments[pos.segment];
+        (seg.world(pos.along, to_middle), seg.heading_at(pos.along))
+    }
+}
