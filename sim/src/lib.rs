@@ -4,9 +4,15 @@
 //! track, car, seed and actions give a bit-identical sensor stream.
 //!
 //! * [`params`]: TORCS parameter files (XML, units);
-//! * [`track`]: geometry, projection, rangefinders.
+//! * [`track`]: geometry, projection, rangefinders;
+//! * [`car`]: the dynamics;
+//! * [`session`]: a race in process with every SCR sensor;
+//! * [`reference`]: the controller of the real captures.
+pub mod car;
 pub mod params;
+pub mod reference;
+pub mod session;
 pub mod track;
 
-
+pub use session::{Session, SessionConfig};
 pub use track::{Track, TrackError};

@@ -1,0 +1,549 @@
+//! Car dynamics after TORCS 1.3.7's simuv2, with car1-trb1's numbers
+//! (TORCS-PHYSICS.md gives each formula's source file and line).
+//!
+//! Kept: the 0.002 s step with semi-implicit Euler; the Pacejka-like tyre with
+//! TORCS's skid factor, load sensitivity, camber factor and friction circle;
+//! per-wheel spin dynamics; the torque curve with engine braking, limiter
+//! cut and the engine locked to the wheels in gear; the 0.15 s shift cut;
+//! drag, wings and ride-height ground effect with a quasi-static heave;
+//! quasi-static load transfer (longitudinal by CG height, lateral by roll
+//! centres); brakes that lock; the steering rate limit and Ackermann; fuel
+//! mass and use; rolling resistance; barrier collisions with damage.
+//! Dropped: suspension dynamics, pitch and roll states, elevation and
+//! banking (the tracks are flat here), car-to-car SOLID contact (see
+//! `session` for the simple contact model).
+
+use std::f64::consts::PI;
+
+use crate::track::{wrap_angle, Surface, Track, TrackPos};
+
+/// Physics step, s (TORCS `RCM_MAX_DT_SIMU`).
+pub const DT: f64 = 0.002;
+/// Gravity, m/s^2.
+const G: f64 = 9.81;
+
+/// Everything the dynamics need to know about a car.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CarParams {
+    /// Dry mass, kg.
+    pub mass: f64,
+    /// Fuel at the start, litres (= kg, as TORCS counts it).
+    pub fuel: f64,
+    /// Fuel use factor (`fuel cons factor`).
+    pub fuel_cons: f64,
+    /// Share of the weight on the front axle.
+    pub front_weight: f64,
+    /// Centre of gravity height, m.
+    pub gc_height: f64,
+    /// Yaw inertia, kg m^2.
+    pub izz: f64,
+    /// Axle x from the CG, m: front, rear.
+    pub axle_x: [f64; 2],
+    /// Half track width, m: front, rear.
+    pub half_track: [f64; 2],
+    /// Roll centre height, m: front, rear.
+    pub roll_centre: [f64; 2],
+    /// Static ride height, m: front, rear.
+    pub ride_height: [f64; 2],
+    /// Suspension rate at the wheel, N/m.
+    pub wheel_rate: f64,
+    /// Tyre radius, m: front, rear.
+    pub tyre_radius: [f64; 2],
+    /// Tyre mu.
+    pub tyre_mu: f64,
+    /// Pacejka B and C (from `stiffness` and `dynamic friction`), E.
+    pub tyre_bce: [f64; 3],
+    /// Load factor min, max.
+    pub load_factor: [f64; 2],
+    /// Operating load per axle wheel, N: front, rear.
+    pub op_load: [f64; 2],
+    /// Camber factor `1 + 0.05 sin(-camber * 18)`: front, rear.
+    pub camber_factor: [f64; 2],
+    /// Wheel spin inertia, kg m^2.
+    pub wheel_inertia: f64,
+    /// `simSkidFactor` of the skill level (semi-pro: 0.3).
+    pub skid_factor: f64,
+    /// Engine: tickover, limiter, revs max, rad/s.
+    pub revs: [f64; 3],
+    /// Engine inertia, kg m^2.
+    pub engine_inertia: f64,
+    /// Torque curve: (rad/s, N m).
+    pub torque_curve: Vec<(f64, f64)>,
+    /// Gear ratios, index 0 = reverse, 1..=6.
+    pub gear_ratios: [f64; 7],
+    /// Gear inertias, same indices.
+    pub gear_inertia: [f64; 7],
+    /// Gear efficiencies, same indices.
+    pub gear_efficiency: [f64; 7],
+    /// Final drive ratio.
+    pub final_ratio: f64,
+    /// Shift time, s.
+    pub shift_time: f64,
+    /// Drag `0.645 Cx A`, N/(m/s)^2.
+    pub drag: f64,
+    /// Ground-effect lift coefficients: front, rear.
+    pub clift: [f64; 2],
+    /// Wing `Kx sin(aoa)` and `Kz sin(aoa)`: front, rear.
+    pub wing_x: [f64; 2],
+    /// Wing downforce terms: front, rear (negative = down).
+    pub wing_z: [f64; 2],
+    /// Full brake torque per wheel, N m: front, rear.
+    pub brake_torque: [f64; 2],
+    /// Steering lock, rad.
+    pub steer_lock: f64,
+    /// Steering rate, rad/s.
+    pub steer_rate: f64,
+    /// Wheelbase, m.
+    pub wheelbase: f64,
+    /// Body length and width, m (collisions).
+    pub body: [f64; 2],
+}
+
+impl CarParams {
+    /// car1-trb1, the SCR car (values of TORCS-PHYSICS.md section 7).
+    pub fn car1_trb1() -> CarParams {
+        let rpm = 2.0 * PI / 60.0;
+        let c: f64 = 2.0 - 2.0 / PI * 0.8f64.asin();
+        let b = 20.0 / c;
+        let camber = |deg: f64| 1.0 + 0.05 * (-(deg.to_radians()) * 18.0).sin();
+        let curve = [
+            (0.0, 100.0),
+            (1000.0, 160.0),
+            (2000.0, 190.0),
+            (3000.0, 280.0),
+            (4000.0, 350.0),
+            (5000.0, 405.0),
+            (6000.0, 443.0),
+            (7000.0, 465.0),
+            (8000.0, 483.0),
+            (9000.0, 415.0),
+            (10000.0, 360.0),
+        ];
+        let wing = |area: f64, deg: f64| {
+            let kx = -1.23 * area;
+            (kx * (deg as f64).to_radians().sin(), 4.0 * kx * (deg as f64).to_radians().sin())
+        };
+        let (fwx, fwz) = wing(0.25, 6.0);
+        let (rwx, rwz) = wing(0.7, 14.0);
+        let piston = |diam_mm: f64, area_cm2: f64, rep: f64| 29000e3 * rep * area_cm2 * 1e-4 * 0.4 * diam_mm * 1e-3 / 2.0;
+        CarParams {
+            mass: 1150.0,
+            fuel: 94.0,
+            fuel_cons: 1.1,
+            front_weight: 0.52,
+            gc_height: 0.25,
+            izz: 1113.0,
+            axle_x: [1.267, -1.373],
+            half_track: [0.84, 0.80],
+            roll_centre: [0.07, 0.09],
+            ride_height: [0.09, 0.105],
+            wheel_rate: 118_800.0,
+            tyre_radius: [0.3306, 0.3276],
+            tyre_mu: 1.6,
+            tyre_bce: [b, c, 0.7],
+            load_factor: [0.8, 1.6],
+            op_load: [3519.0, 3248.0],
+            camber_factor: [camber(-4.0), camber(-3.0)],
+            wheel_inertia: 1.22,
+            skid_factor: 0.3,
+            revs: [900.0 * rpm, 9152.0 * rpm, 10000.0 * rpm],
+            engine_inertia: 0.2,
+            torque_curve: curve.iter().map(|&(r, t)| (r * rpm, t)).collect(),
+            gear_ratios: [-4.0, 3.0, 1.9, 1.4, 1.1, 0.9, 0.77],
+            gear_inertia: [0.0037, 0.003, 0.0037, 0.0048, 0.0064, 0.0107, 0.0150],
+            gear_efficiency: [0.957, 0.955, 0.957, 0.950, 0.983, 0.948, 0.940],
+            final_ratio: 4.5,
+            shift_time: 0.15,
+            drag: 0.645 * 0.35 * 1.92,
+            clift: [0.69, 0.70],
+            wing_x: [fwx, rwx],
+            wing_z: [fwz, rwz],
+            brake_torque: [piston(380.0, 50.0, 0.54), piston(330.0, 25.0, 0.46)],
+            steer_lock: 21f64.to_radians(),
+            steer_rate: 2.0 * PI,
+            wheelbase: 2.64,
+            body: [4.52, 1.94],
+        }
+    }
+
+    fn max_torque(&self, w: f64) -> f64 {
+        let c = &self.torque_curve;
+        for pair in c.windows(2) {
+            let ((r0, t0), (r1, t1)) = (pair[0], pair[1]);
+            if w < r1 {
+                return t0 + (t1 - t0) * ((w - r0) / (r1 - r0)).max(0.0);
+            }
+        }
+        c.last().map_or(0.0, |p| p.1)
+    }
+}
+
+/// The driver's commands, clamped as TORCS's `ctrlCheck` does.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Controls {
+    /// Steering, -1..1 (+ left).
+    pub steer: f64,
+    /// Throttle, 0..1.
+    pub accel: f64,
+    /// Brake, 0..1.
+    pub brake: f64,
+    /// Clutch pedal, 0..1 (1 = pressed).
+    pub clutch: f64,
+    /// Gear, -1..6.
+    pub gear: i32,
+}
+
+/// The state of one car.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Car {
+    /// Parameters.
+    pub params: CarParams,
+    /// CG position, world m.
+    pub pos: [f64; 2],
+    /// Velocity, world m/s.
+    pub vel: [f64; 2],
+    /// Yaw, rad.
+    pub yaw: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+    /// Wheel spin rates, rad/s: FL, FR, RL, RR.
+    pub spin: [f64; 4],
+    /// Engine speed, rad/s.
+    pub engine: f64,
+    /// Engaged gear.
+    pub gear: i32,
+    /// Time left in the current shift, s.
+    shift_left: f64,
+    /// Steering angle of the wheels, rad.
+    pub steer_angle: f64,
+    /// Fuel, litres.
+    pub fuel: f64,
+    /// Damage points.
+    pub damage: f64,
+    /// Where it is on the track.
+    pub track_pos: TrackPos,
+    /// Tyre forces of the last step (relaxation), wheel frame: (Ft, Fn).
+    last_force: [[f64; 2]; 4],
+    /// Ride heights of the last step: front, rear.
+    ride: [f64; 2],
+    /// Longitudinal and lateral tyre force totals of the last step, car frame.
+    last_total: [f64; 2],
+    /// Lateral tyre force per axle of the last step.
+    last_axle_fy: [f64; 2],
+}
+
+/// Wheel order used inside the model.
+const FL: usize = 0;
+const FR: usize = 1;
+const RL: usize = 2;
+const RR: usize = 3;
+
+impl Car {
+    /// A car at rest at a world pose.
+    pub fn new(params: CarParams, track: &Track, pos: [f64; 2], yaw: f64) -> Car {
+        let track_pos = track.locate(pos, track.segment_at(0.0));
+        let track_pos = track.locate(pos, track_pos.segment);
+        Car {
+            fuel: params.fuel,
+            engine: params.revs[0],
+            ride: params.ride_height,
+            params,
+            pos,
+            vel: [0.0; 2],
+            yaw,
+            yaw_rate: 0.0,
+            spin: [0.0; 4],
+            gear: 0,
+            shift_left: 0.0,
+            steer_angle: 0.0,
+            damage: 0.0,
+            track_pos,
+            last_force: [[0.0; 2]; 4],
+            last_total: [0.0; 2],
+            last_axle_fy: [0.0; 2],
+        }
+    }
+
+    /// Velocity in the car frame (x forward, y left), m/s.
+    pub fn local_velocity(&self) -> [f64; 2] {
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        [self.vel[0] * c + self.vel[1] * s, -self.vel[0] * s + self.vel[1] * c]
+    }
+
+    /// Height of the CG above the road (SCR `z`), m.
+    pub fn z(&self) -> f64 {
+        self.params.gc_height + (self.ride[0] + self.ride[1]) / 2.0
+    }
+
+    /// Wheel spin rates in SCR order FR, FL, RR, RL, rad/s.
+    pub fn wheel_spin_scr(&self) -> [f64; 4] {
+        [self.spin[FR], self.spin[FL], self.spin[RR], self.spin[RL]]
+    }
+
+    fn wheel_offset(&self, i: usize) -> [f64; 2] {
+        let axle = i / 2;
+        let side = if i % 2 == 0 { 1.0 } else { -1.0 };
+        [self.params.axle_x[axle], side * self.params.half_track[axle]]
+    }
+
+    /// The surface under a wheel: main track, side, or beyond.
+    fn surface_under(&self, track: &Track, i: usize) -> Surface {
+        let o = self.wheel_offset(i);
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        let p = [self.pos[0] + o[0] * c - o[1] * s, self.pos[1] + o[0] * s + o[1] * c];
+        let tp = track.locate(p, self.track_pos.segment);
+        let seg = &track.segments[tp.segment];
+        if tp.to_middle.abs() <= seg.width / 2.0 {
+            seg.surface
+        } else if tp.to_middle > 0.0 {
+            seg.sides[0].surface
+        } else {
+            seg.sides[1].surface
+        }
+    }
+
+    /// One physics step held on the grid: only the engine runs, in neutral.
+    pub fn rev_in_neutral(&mut self, ctl: &Controls) {
+        let p = &self.params;
+        let accel = if ctl.accel.is_finite() { ctl.accel.clamp(0.0, 1.0) } else { 0.0 };
+        let [tickover, limiter, _] = p.revs;
+        let torque = if self.engine > limiter {
+            0.0
+        } else {
+            let k = 0.33 * (self.engine - tickover) / (p.revs[2] - tickover);
+            p.max_torque(self.engine) * (accel * (1.0 + k) - k)
+        };
+        self.engine = (self.engine + torque / p.engine_inertia * DT).clamp(tickover, p.revs[2]);
+    }
+
+    /// One physics step of [`DT`].
+    pub fn step(&mut self, ctl: &Controls, track: &Track) {
+        let p = &self.params;
+        let clamp = |v: f64, lo: f64, hi: f64| if v.is_finite() { v.clamp(lo, hi) } else { 0.0 };
+        let steer = clamp(ctl.steer, -1.0, 1.0);
+        let mut accel = clamp(ctl.accel, 0.0, 1.0);
+        let brake = clamp(ctl.brake, 0.0, 1.0);
+        let mut transfer = 1.0 - clamp(ctl.clutch, 0.0, 1.0);
+
+        // Steering, rate-limited.
+        let target = steer * p.steer_lock;
+        let max_step = p.steer_rate * DT;
+        self.steer_angle += (target - self.steer_angle).clamp(-max_step, max_step);
+        let d = self.steer_angle;
+        let (l, t) = (p.wheelbase, 2.0 * p.half_track[0]);
+        let outer = |d: f64| (l * d.tan() / (l + t * d.tan().abs())).atan();
+        // The inner wheel gets the full angle (steer > 0 turns left: FL inner).
+        let wheel_steer = if d >= 0.0 { [d, outer(d), 0.0, 0.0] } else { [outer(d), d, 0.0, 0.0] };
+
+        // Gearbox: a new gear starts a torque cut of `shift time`.
+        let gear = ctl.gear.clamp(-1, 6);
+        if gear != self.gear {
+            // Every change cuts torque, engaging first from neutral too: without
+            // that cut the launch spins the rears and the reference controller
+            // then hunts between gears (measured against the capture).
+            self.gear = gear;
+            self.shift_left = p.shift_time;
+        }
+        if self.shift_left > 0.0 {
+            self.shift_left -= DT;
+            transfer = 0.0;
+            accel = accel.min(0.1);
+        }
+        let gear_index = if self.gear < 0 { 0 } else { self.gear as usize };
+        let ratio = if self.gear == 0 { 0.0 } else { p.gear_ratios[gear_index] * p.final_ratio };
+
+        // Engine torque (engine.cpp UpdateTq).
+        let [tickover, limiter, revs_max] = p.revs;
+        let torque = if self.engine > limiter {
+            0.0
+        } else {
+            let k = 0.33 * (self.engine - tickover) / (revs_max - tickover);
+            p.max_torque(self.engine) * (accel * (1.0 + k) - k)
+        };
+        self.fuel = (self.fuel - torque.abs() * self.engine * p.fuel_cons * 1e-7 * DT).max(0.0);
+
+        // Aerodynamics in the car frame.
+        let v = self.local_velocity();
+        let vx = v[0];
+        let v2 = vx * vx;
+        let sum_ride = 2.0 * (self.ride[0] + self.ride[1]);
+        let hm = 2.0 * (-3.0 * (1.5 * sum_ride).powi(4)).exp();
+        let speed = v[0].hypot(v[1]);
+        let cos_beta = if speed > 0.0 { (vx / speed).max(0.0) } else { 0.0 };
+        let lift = [-p.clift[0] * v2 * hm * cos_beta, -p.clift[1] * v2 * hm * cos_beta];
+        let forward = if vx > 0.0 { 1.0 } else { 0.0 };
+        let wing_fz = [p.wing_z[0] * v2 * forward, p.wing_z[1] * v2 * forward];
+        let drag = -vx.signum() * p.drag * v2 * (1.0 + self.damage / 10000.0)
+            + (p.wing_x[0] + p.wing_x[1]) * v2 * forward * (1.0 + self.damage / 10000.0);
+        // Downforce per axle (positive = pushing down).
+        let down = [-(lift[0] + wing_fz[0]), -(lift[1] + wing_fz[1])];
+
+        // Loads: static weight, fuel, downforce, quasi-static transfer.
+        let m = p.mass + self.fuel;
+        let weight = m * G;
+        let static_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
+        let long_transfer = self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase;
+        let mut fz = [0.0; 4];
+        for axle in 0..2 {
+            let axle_load = static_axle[axle] + down[axle] + if axle == 0 { -long_transfer } else { long_transfer };
+            let lat = self.last_axle_fy[axle] * p.roll_centre[axle] / (2.0 * p.half_track[axle]);
+            // Lateral force to the left loads the right wheels.
+            fz[2 * axle] = (axle_load / 2.0 - lat).max(0.0);
+            fz[2 * axle + 1] = (axle_load / 2.0 + lat).max(0.0);
+            // Quasi-static heave from the extra load over the static weight.
+            let extra = (axle_load - static_axle[axle] * p.mass / m) / 2.0;
+            self.ride[axle] = (p.ride_height[axle] - extra / p.wheel_rate).clamp(0.01, 0.3);
+        }
+
+        // Tyres (wheel.cpp).
+        let [b, c, e] = p.tyre_bce;
+        let [lf_min, lf_max] = p.load_factor;
+        let lf_k = ((1.0 - lf_min) / (lf_max - lf_min)).ln();
+        let (mut fx_tot, mut fy_tot, mut mz) = (0.0, 0.0, 0.0);
+        let mut spin_torque = [0.0; 4];
+        let mut axle_fy = [0.0; 2];
+        let mut rolling = 0.0;
+        for i in 0..4 {
+            let axle = i / 2;
+            let o = self.wheel_offset(i);
+            let wv = [v[0] - self.yaw_rate * o[1], v[1] + self.yaw_rate * o[0]];
+            let ws = wheel_steer[i];
+            let (cs, sn) = (ws.cos(), ws.sin());
+            let vt = wv[0] * cs + wv[1] * sn;
+            let vn = -wv[0] * sn + wv[1] * cs;
+            let radius = p.tyre_radius[axle];
+            let surface = self.surface_under(track, i);
+            rolling += fz[i] * surface.rolling_resistance;
+            // Below a crawl the slip is taken against 0.05 m/s, so a car at
+            // rest can pull away (TORCS relies on tiny numerical speeds).
+            let vref = vt.abs().max(0.05);
+            let sx = (vt - self.spin[i] * radius) / vref;
+            let sa = vn.atan2(vt.abs().max(1e-3));
+            let sy = sa.sin();
+            let s = sx.hypot(sy);
+            let (mut ft, mut fn_) = (0.0, 0.0);
+            if s > 1e-9 && fz[i] > 0.0 {
+                let s1 = s.min(1.5);
+                let bs = b * s1;
+                let mut f = (c * (bs * (1.0 - e) + e * bs.atan()).atan()).sin() * (1.0 + p.skid_factor * s1);
+                let mu = p.tyre_mu * (lf_min + (lf_max - lf_min) * (lf_k * fz[i] / p.op_load[axle]).exp());
+                f *= fz[i] * mu * surface.friction * p.camber_factor[axle];
+                ft = -f * sx / s;
+                fn_ = -f * sy / s;
+            }
+            // TORCS's relaxation: the mean of this step's and the last.
+            let prev = self.last_force[i];
+            ft = (ft + prev[0]) / 2.0;
+            fn_ = (fn_ + prev[1]) / 2.0;
+            self.last_force[i] = [ft, fn_];
+            let fx = ft * cs - fn_ * sn;
+            let fy = ft * sn + fn_ * cs;
+            fx_tot += fx;
+            fy_tot += fy;
+            axle_fy[axle] += fy;
+            mz += -fx * o[1] + fy * o[0];
+            spin_torque[i] = ft * radius;
+        }
+        self.last_total = [fx_tot, fy_tot];
+        self.last_axle_fy = axle_fy;
+
+        // Drivetrain: rear drive, torque to the wheels through the clutch.
+        let drive = torque * ratio * (3.0 * transfer).min(1.0);
+        let efficiency = p.gear_efficiency[gear_index];
+        let driven_inertia = p.gear_inertia[gear_index] * ratio * ratio / 2.0 + p.wheel_inertia / efficiency;
+        for i in 0..4 {
+            let (inertia, drive_i) = if i >= RL { (driven_inertia, drive / 2.0) } else { (p.wheel_inertia, 0.0) };
+            let before = self.spin[i];
+            self.spin[i] += DT * (drive_i - spin_torque[i]) / inertia;
+            // Brake torque opposes the spin and cannot reverse it.
+            let brake_dw = brake * p.brake_torque[i / 2] * DT / inertia;
+            if self.spin[i] > 0.0 {
+                self.spin[i] = (self.spin[i] - brake_dw).max(0.0);
+            } else {
+                self.spin[i] = (self.spin[i] + brake_dw).min(0.0);
+            }
+            let _ = before;
+        }
+        // Limited slip: keep the rear wheels within 3 % of each other.
+        let (a, bw) = (self.spin[RL], self.spin[RR]);
+        let sum = a.abs() + bw.abs();
+        if sum > 1e-6 {
+            let allowed = 0.03 * sum;
+            let diff = a - bw;
+            if diff.abs() > allowed {
+                let excess = (diff.abs() - allowed) / 2.0 * diff.signum();
+                self.spin[RL] -= excess;
+                self.spin[RR] += excess;
+            }
+        }
+
+        // Engine speed: locked to the wheels in gear, free otherwise.
+        let axle_spin = (self.spin[RL] + self.spin[RR]) / 2.0;
+        let free = self.engine + torque / p.engine_inertia * DT;
+        if ratio != 0.0 && transfer > 0.01 {
+            let t4 = transfer.powi(4);
+            self.engine = axle_spin * ratio * t4 + free * (1.0 - t4);
+        } else {
+            self.engine = free;
+        }
+        self.engine = self.engine.max(tickover);
+        if self.engine > revs_max {
+            self.engine = revs_max;
+            if ratio != 0.0 && transfer > 0.01 {
+                self.spin[RL] = revs_max / ratio;
+                self.spin[RR] = revs_max / ratio;
+            }
+        }
+
+        // Body: rolling resistance, drag, then semi-implicit Euler in the world.
+        let mut fx_body = fx_tot + drag;
+        if speed > 0.01 {
+            let roll = rolling.min(m * speed / DT);
+            fx_body -= roll * v[0] / speed;
+            fy_tot -= roll * v[1] / speed;
+        }
+        let (cy, sy) = (self.yaw.cos(), self.yaw.sin());
+        let acc = [(fx_body * cy - fy_tot * sy) / m, (fx_body * sy + fy_tot * cy) / m];
+        self.vel[0] += acc[0] * DT;
+        self.vel[1] += acc[1] * DT;
+        self.yaw_rate = (self.yaw_rate + mz / p.izz * DT).clamp(-9.0, 9.0);
+        self.pos[0] += self.vel[0] * DT;
+        self.pos[1] += self.vel[1] * DT;
+        self.yaw = wrap_angle(self.yaw + self.yaw_rate * DT);
+        self.track_pos = track.locate(self.pos, self.track_pos.segment);
+        self.collide(track);
+    }
+
+    /// The barrier at the outer edge of the sides: push back, lose the normal
+    /// speed (rebound 0.5), take damage (collide.cpp, per CG not corners).
+    fn collide(&mut self, track: &Track) {
+        let seg = &track.segments[self.track_pos.segment];
+        let half_width = self.params.body[1] / 2.0;
+        let (side, limit) = if self.track_pos.to_middle > 0.0 {
+            (1.0, seg.width / 2.0 + seg.sides[0].width - half_width)
+        } else {
+            (-1.0, seg.width / 2.0 + seg.sides[1].width - half_width)
+        };
+        let depth = self.track_pos.to_middle.abs() - limit;
+        if depth <= 0.0 {
+            return;
+        }
+        // Outward normal of the barrier at the car (left normal of the track).
+        let h = seg.heading_at(self.track_pos.along);
+        let n = [-h.sin() * side, h.cos() * side];
+        self.pos[0] -= n[0] * depth;
+        self.pos[1] -= n[1] * depth;
+        let vn = self.vel[0] * n[0] + self.vel[1] * n[1];
+        if vn > 0.0 {
+            let speed = self.vel[0].hypot(self.vel[1]).max(1e-6);
+            let d = vn * vn / speed;
+            let cos_a = vn / speed;
+            self.damage += 10.0 * (0.5 * d * d + 0.005 * (1.0 - cos_a).abs() * speed) * 0.8;
+            let k = 1.0 + 0.5;
+            self.vel[0] -= k * vn * n[0];
+            self.vel[1] -= k * vn * n[1];
+            self.yaw_rate *= 0.5;
+        }
+        self.track_pos = track.locate(self.pos, self.track_pos.segment);
+    }
+}

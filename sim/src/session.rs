@@ -1,0 +1,366 @@
+//! A race in process: cars on a track, stepped one SCR tick (10 physics
+//! steps, 0.02 s) at a time, with every SCR sensor computed as TORCS's SCR
+//! server does. No sockets, no strings: the trainer and the tests call this.
+
+use std::sync::Arc;
+
+use runtime::{Action, Sensors};
+
+use crate::{
+    car::{Car, CarParams, Controls, DT},
+    track::{wrap_angle, Track},
+};
+
+/// Physics steps per control tick (0.02 s).
+pub const STEPS_PER_TICK: u32 = 10;
+/// Control period, s.
+pub const TICK: f64 = DT * STEPS_PER_TICK as f64;
+/// SCR ticks before the green light: TORCS's capture shows 49 messages with
+/// the clock at -0.982 .. -0.022 s, the car held, the engine free.
+pub const PRESTART_TICKS: u32 = 49;
+/// Focus beams are served at most once per this much race time (the capture
+/// shows a reading every 46-50 ticks).
+const FOCUS_COOLDOWN: f64 = 0.92;
+
+/// How a session is set up.
+#[derive(Clone, Debug)]
+pub struct SessionConfig {
+    /// The track.
+    pub track: Arc<Track>,
+    /// The car model (car1-trb1 by default).
+    pub car: CarParams,
+    /// Number of cars (grid slots 0..n).
+    pub cars: usize,
+    /// SCR `-noisy`: multiplicative Gaussian noise on track, opponents, focus.
+    pub noisy: bool,
+    /// Rangefinder angles per car, degrees.
+    pub angles: Vec<[f32; 19]>,
+}
+
+impl SessionConfig {
+    /// One car1-trb1 with the SCR client's default fan.
+    pub fn new(track: Arc<Track>) -> SessionConfig {
+        SessionConfig { track, car: CarParams::car1_trb1(), cars: 1, noisy: false, angles: vec![SCR_FAN] }
+    }
+}
+
+/// The SCR client's standard fan, degrees.
+pub const SCR_FAN: [f32; 19] =
+    [-90., -75., -60., -45., -30., -20., -15., -10., -5., 0., 5., 10., 15., 20., 30., 45., 60., 75., 90.];
+
+/// Per-car race bookkeeping.
+#[derive(Clone, Debug, Default)]
+struct RaceState {
+    crossings: u32,
+    started_behind: bool,
+    laps: u32,
+    lap_start: f64,
+    last_lap: f64,
+    best_lap: Option<f64>,
+    lap_times: Vec<f64>,
+    dist_raced: f64,
+    last_dist: f64,
+    focus_request: i32,
+    last_focus: f64,
+    action: Action,
+}
+
+/// A car's result at the end.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CarResult {
+    /// Laps completed.
+    pub laps: u32,
+    /// Each lap's time, s.
+    pub lap_times: Vec<f64>,
+    /// Fastest lap.
+    pub best_lap: Option<f64>,
+    /// Damage.
+    pub damage: f64,
+    /// Distance raced, m.
+    pub dist_raced: f64,
+}
+
+/// A race in process.
+#[derive(Clone, Debug)]
+pub struct Session {
+    config: SessionConfig,
+    cars: Vec<Car>,
+    race: Vec<RaceState>,
+    ticks: u64,
+    rng: Rng,
+}
+
+impl Session {
+    /// A session at its start grid (call [`Session::reset`] to start).
+    pub fn new(config: SessionConfig) -> Session {
+        let mut s = Session { cars: Vec::new(), race: Vec::new(), ticks: 0, rng: Rng(0), config };
+        s.reset(0);
+        s
+    }
+
+    /// The track.
+    pub fn track(&self) -> &Track {
+        &self.config.track
+    }
+
+    /// The cars, for inspection.
+    pub fn cars(&self) -> &[Car] {
+        &self.cars
+    }
+
+    /// Puts every car back on the grid; `seed` drives the sensor noise.
+    /// Returns car 0's first sensor message.
+    pub fn reset(&mut self, seed: u64) -> Sensors {
+        let track = self.config.track.clone();
+        self.cars = (0..self.config.cars)
+            .map(|i| {
+                let (pos, yaw) = track.grid_slot(i);
+                Car::new(self.config.car.clone(), &track, pos, yaw)
+            })
+            .collect();
+        self.race = self
+            .cars
+            .iter()
+            .map(|c| {
+                let d = track.dist(&c.track_pos);
+                RaceState {
+                    started_behind: d > track.length / 2.0,
+                    last_dist: d,
+                    last_focus: f64::NEG_INFINITY,
+                    focus_request: 360,
+                    ..RaceState::default()
+                }
+            })
+            .collect();
+        self.ticks = 0;
+        self.rng = Rng(seed ^ 0x5DEE_CE66_D1CE_5EED);
+        self.sensors(0)
+    }
+
+    /// Race clock of the current tick, s (negative before the start).
+    pub fn clock(&self) -> f64 {
+        if self.ticks < PRESTART_TICKS as u64 {
+            -0.982 + TICK * self.ticks as f64
+        } else {
+            // TORCS's clock skips one period at the green light.
+            TICK * (self.ticks - PRESTART_TICKS as u64 + 1) as f64 - 0.002
+        }
+    }
+
+    /// One tick for car 0 alone; returns its next sensors.
+    pub fn step(&mut self, action: &Action) -> Sensors {
+        self.step_all(std::slice::from_ref(action));
+        self.sensors(0)
+    }
+
+    /// One tick for every car (actions by car index; missing ones reuse the
+    /// last action, as the SCR server does on a timeout).
+    pub fn step_all(&mut self, actions: &[Action]) {
+        for (i, a) in actions.iter().enumerate().take(self.race.len()) {
+            self.race[i].action = *a;
+        }
+        let track = self.config.track.clone();
+        let racing = self.ticks + 1 >= PRESTART_TICKS as u64;
+        for (car, race) in self.cars.iter_mut().zip(&mut self.race) {
+            let a = race.action;
+            race.focus_request = a.focus;
+            let mut ctl = Controls {
+                steer: a.steer as f64,
+                accel: a.accel as f64,
+                brake: a.brake as f64,
+                clutch: a.clutch as f64,
+                gear: a.gear,
+            };
+            if !racing {
+                // Held on the grid in neutral; the engine revs freely.
+                ctl.gear = 0;
+                for _ in 0..STEPS_PER_TICK {
+                    car.rev_in_neutral(&ctl);
+                }
+                continue;
+            }
+            for _ in 0..STEPS_PER_TICK {
+                car.step(&ctl, &track);
+            }
+        }
+        self.ticks += 1;
+        let now = self.clock();
+        for (car, race) in self.cars.iter().zip(&mut self.race) {
+            let d = track.dist(&car.track_pos);
+            let mut delta = d - race.last_dist;
+            if delta < -track.length / 2.0 {
+                delta += track.length;
+                race.crossings += 1;
+                if !(race.crossings == 1 && race.started_behind) {
+                    let lap = now - race.lap_start;
+                    race.last_lap = lap;
+                    race.lap_times.push(lap);
+                    race.best_lap = Some(race.best_lap.map_or(lap, |b: f64| b.min(lap)));
+                    race.laps += 1;
+                    race.lap_start = now;
+                }
+            } else if delta > track.length / 2.0 {
+                delta -= track.length;
+                race.crossings = race.crossings.saturating_sub(1);
+            }
+            race.dist_raced += delta;
+            race.last_dist = d;
+        }
+        self.resolve_contacts();
+    }
+
+    /// Cars closer than a body width push apart and share damage: the
+    /// simple contact model that stands in for TORCS's SOLID collisions.
+    fn resolve_contacts(&mut self) {
+        let n = self.cars.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&self.cars[i], &self.cars[j]);
+                let d = [b.pos[0] - a.pos[0], b.pos[1] - a.pos[1]];
+                let dist = d[0].hypot(d[1]);
+                let min = a.params.body[1];
+                if dist >= min || dist < 1e-9 {
+                    continue;
+                }
+                let n_ = [d[0] / dist, d[1] / dist];
+                let closing = (a.vel[0] - b.vel[0]) * n_[0] + (a.vel[1] - b.vel[1]) * n_[1];
+                let push = (min - dist) / 2.0;
+                let (left, right) = self.cars.split_at_mut(j);
+                let (a, b) = (&mut left[i], &mut right[0]);
+                for k in 0..2 {
+                    a.pos[k] -= n_[k] * push;
+                    b.pos[k] += n_[k] * push;
+                    if closing > 0.0 {
+                        a.vel[k] -= n_[k] * closing;
+                        b.vel[k] += n_[k] * closing;
+                    }
+                }
+                if closing > 0.0 {
+                    let hit = 10.0 * 0.5 * closing * closing;
+                    a.damage += hit;
+                    b.damage += hit;
+                }
+            }
+        }
+    }
+
+    /// Car `i`'s sensors for the current tick.
+    pub fn sensors(&mut self, i: usize) -> Sensors {
+        let track = self.config.track.clone();
+        let car = &self.cars[i];
+        let seg = &track.segments[car.track_pos.segment];
+        let half = seg.width / 2.0;
+        let track_pos = car.track_pos.to_middle / half;
+        let tangent = seg.heading_at(car.track_pos.along);
+        let angle = wrap_angle(tangent - car.yaw);
+        let v = car.local_velocity();
+        let on_track = track_pos.abs() <= 1.0;
+        let angles = self.config.angles.get(i).copied().unwrap_or(SCR_FAN);
+        let mut s = Sensors::IDLE;
+        s.angle = angle as f32;
+        s.cur_lap_time = (self.clock() - self.race[i].lap_start) as f32;
+        s.damage = car.damage.floor() as f32;
+        s.dist_from_start = track.dist(&car.track_pos) as f32;
+        s.dist_raced = self.race[i].dist_raced.max(0.0) as f32;
+        s.fuel = car.fuel as f32;
+        s.gear = car.gear;
+        s.last_lap_time = self.race[i].last_lap as f32;
+        s.rpm = (car.engine * 10.0) as f32;
+        s.speed_x = (v[0] * 3.6) as f32;
+        s.speed_y = (v[1] * 3.6) as f32;
+        s.speed_z = 0.0;
+        s.track_pos = track_pos as f32;
+        let spin = car.wheel_spin_scr();
+        s.wheel_spin_vel = spin.map(|w| w as f32);
+        s.z = car.z() as f32;
+        if on_track {
+            for (o, a) in s.track.iter_mut().zip(angles) {
+                *o = track.ray(&car.track_pos, car.yaw - (a as f64).to_radians()) as f32;
+            }
+        } else {
+            s.track = [-1.0; 19];
+        }
+        // Focus: the previous tick's request, at most once per cooldown.
+        let request = self.race[i].focus_request;
+        let now = self.clock();
+        if on_track && (-90..=90).contains(&request) && now - self.race[i].last_focus >= FOCUS_COOLDOWN {
+            for (k, o) in s.focus.iter_mut().enumerate() {
+                let a = (request + k as i32 - 2) as f64;
+                *o = track.ray(&car.track_pos, car.yaw - a.to_radians()) as f32;
+            }
+            self.race[i].last_focus = now;
+        }
+        // Opponents: nearest car per 10-degree sector around this one.
+        let (cy, sy) = (car.yaw.cos(), car.yaw.sin());
+        for (j, other) in self.cars.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            let d = [other.pos[0] - car.pos[0], other.pos[1] - car.pos[1]];
+            let dist = d[0].hypot(d[1]);
+            if dist >= 200.0 {
+                continue;
+            }
+            let local = [d[0] * cy + d[1] * sy, -d[0] * sy + d[1] * cy];
+            // Sector 0 starts straight behind and runs clockwise seen from
+            // above (-180 deg .. -170 deg measured from the heading).
+            let rel = (-local[1]).atan2(local[0]).to_degrees();
+            let sector = (((rel + 180.0) / 10.0) as usize).min(35);
+            s.opponents[sector] = s.opponents[sector].min(dist as f32);
+        }
+        let mine = self.race[i].dist_raced;
+        s.race_pos = 1 + self.race.iter().enumerate().filter(|(j, r)| *j != i && r.dist_raced > mine).count() as i32;
+        if self.config.noisy {
+            for t in s.track.iter_mut().filter(|t| **t > 0.0) {
+                *t *= self.rng.gauss(1.0, 0.1) as f32;
+            }
+            for o in s.opponents.iter_mut().filter(|o| **o < 200.0) {
+                *o *= self.rng.gauss(1.0, 0.02) as f32;
+            }
+            for f in s.focus.iter_mut().filter(|f| **f > 0.0) {
+                *f *= self.rng.gauss(1.0, 0.01) as f32;
+            }
+        }
+        s
+    }
+
+    /// Each car's result so far.
+    pub fn results(&self) -> Vec<CarResult> {
+        self.cars
+            .iter()
+            .zip(&self.race)
+            .map(|(c, r)| CarResult {
+                laps: r.laps,
+                lap_times: r.lap_times.clone(),
+                best_lap: r.best_lap,
+                damage: c.damage,
+                dist_raced: r.dist_raced,
+            })
+            .collect()
+    }
+
+    /// Laps completed by car `i`.
+    pub fn laps(&self, i: usize) -> u32 {
+        self.race[i].laps
+    }
+}
+
+/// splitmix64 with Box-Muller: seedable and the same on every platform.
+#[derive(Clone, Debug)]
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn gauss(&mut self, mean: f64, sd: f64) -> f64 {
+        let u1 = self.next_f64().max(1e-300);
+        let u2 = self.next_f64();
+        mean + sd * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
