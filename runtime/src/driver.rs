@@ -28,6 +28,9 @@ pub struct DriverConfig {
     pub downshift_rpm: f32,
     /// Highest forward gear.
     pub top_gear: i32,
+    /// Ticks to hold a gear after a shift: longer than car1-trb1's 0.15 s
+    /// shift, during which the unloaded engine's rpm means nothing.
+    pub shift_hold_ticks: u32,
     /// Ticks (20 ms) at under [`DriverConfig::stuck_speed_kmh`] while badly
     /// misaligned before recovery starts.
     pub stuck_ticks: u32,
@@ -47,6 +50,7 @@ impl Default for DriverConfig {
             upshift_rpm: 9000.0,
             downshift_rpm: 5000.0,
             top_gear: 6,
+            shift_hold_ticks: 12,
             stuck_ticks: 25,
             stuck_speed_kmh: 5.0,
             stuck_angle_rad: 0.5,
@@ -76,6 +80,7 @@ pub struct Driver<'m> {
     config: DriverConfig,
     scratch: Scratch,
     gear: i32,
+    since_shift: u32,
     slow_ticks: u32,
     recovery_ticks: u32,
     last_source: Source,
@@ -89,6 +94,7 @@ impl<'m> Driver<'m> {
             config,
             scratch: Scratch::default(),
             gear: 1,
+            since_shift: 0,
             slow_ticks: 0,
             recovery_ticks: 0,
             last_source: Source::BuiltIn,
@@ -98,6 +104,7 @@ impl<'m> Driver<'m> {
     /// Forgets per-race state (after `***restart***`).
     pub fn reset(&mut self) {
         self.gear = 1;
+        self.since_shift = 0;
         self.slow_ticks = 0;
         self.recovery_ticks = 0;
     }
@@ -219,14 +226,24 @@ impl<'m> Driver<'m> {
         Action { accel: 0.5, brake: 0.0, gear: -1, steer, clutch: 0.0, focus: 0, meta: 0 }
     }
 
-    /// Sequential rpm-based gear choice, one gear per tick at most.
+    /// Sequential rpm-based gear choice: one gear at a time, then a hold.
+    /// Before the start (the clock is negative) the car waits in first: the
+    /// engine revs freely there and its rpm says nothing about the gear.
     fn shift(&mut self, s: &Sensors) -> i32 {
         let c = &self.config;
         let mut gear = self.gear.clamp(1, c.top_gear);
-        if s.rpm > c.upshift_rpm && gear < c.top_gear {
-            gear += 1;
-        } else if s.rpm < c.downshift_rpm && gear > 1 {
-            gear -= 1;
+        self.since_shift = self.since_shift.saturating_add(1);
+        if s.cur_lap_time < 0.0 && s.dist_raced <= 0.0 {
+            gear = 1;
+        } else if self.since_shift > c.shift_hold_ticks {
+            if s.rpm > c.upshift_rpm && gear < c.top_gear {
+                gear += 1;
+            } else if s.rpm < c.downshift_rpm && gear > 1 {
+                gear -= 1;
+            }
+        }
+        if gear != self.gear {
+            self.since_shift = 0;
         }
         self.gear = gear;
         gear
@@ -252,21 +269,38 @@ fn focus_toward_track(s: &Sensors) -> i32 {
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
 
     fn moving(speed: f32, rpm: f32) -> Sensors {
         Sensors { speed_x: speed, rpm, cur_lap_time: 10.0, ..Sensors::IDLE }
     }
 
+    /// Ticks the driver `n` times with the same sensors; returns the gears.
+    fn gears(d: &mut Driver<'_>, s: &Sensors, n: usize) -> std::vec::Vec<i32> {
+        (0..n).map(|_| d.tick(s).gear).collect()
+    }
+
     #[test]
-    fn shifts_up_and_down_one_gear_at_a_time() {
+    fn shifts_one_gear_then_holds_through_the_shift() {
         let mut d = Driver::new(None, DriverConfig::default());
-        assert_eq!(d.tick(&moving(50.0, 9500.0)).gear, 2);
-        assert_eq!(d.tick(&moving(60.0, 9500.0)).gear, 3);
-        assert_eq!(d.tick(&moving(60.0, 7000.0)).gear, 3);
-        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 2);
-        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 1);
-        assert_eq!(d.tick(&moving(30.0, 3000.0)).gear, 1);
+        let hold = DriverConfig::default().shift_hold_ticks as usize;
+        let up = gears(&mut d, &moving(50.0, 9500.0), 2 * hold + 2);
+        assert_eq!(up[0], 2, "first tick shifts at once");
+        assert!(up[1..=hold].iter().all(|&g| g == 2), "held during the shift: {up:?}");
+        assert_eq!(up[hold + 1], 3);
+        let steady = gears(&mut d, &moving(60.0, 7000.0), 3);
+        assert!(steady.iter().all(|&g| g == 3));
+        let down = gears(&mut d, &moving(30.0, 3000.0), 3 * hold);
+        assert_eq!(*down.last().unwrap(), 1);
+        assert!(down.windows(2).all(|w| w[0] - w[1] <= 1), "one gear at a time: {down:?}");
+    }
+
+    #[test]
+    fn waits_in_first_before_the_start() {
+        let mut d = Driver::new(None, DriverConfig::default());
+        let grid = Sensors { cur_lap_time: -0.5, rpm: 9600.0, ..Sensors::IDLE };
+        assert!(gears(&mut d, &grid, 40).iter().all(|&g| g == 1));
     }
 
     #[test]

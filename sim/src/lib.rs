@@ -7,10 +7,12 @@
 //! * [`track`]: geometry, projection, rangefinders;
 //! * [`car`]: the dynamics;
 //! * [`session`]: a race in process with every SCR sensor;
-//! * [`reference`]: the controller of the real captures.
+//! * [`reference`]: the controller of the real captures;
+//! * [`server`]: the SCR UDP server.
 pub mod car;
 pub mod params;
 pub mod reference;
+pub mod server;
 pub mod session;
 pub mod track;
 

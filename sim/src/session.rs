@@ -98,6 +98,14 @@ impl Session {
         s
     }
 
+    /// Sets car `i`'s rangefinder angles (from its client's init).
+    pub fn set_angles(&mut self, i: usize, angles: [f32; 19]) {
+        if self.config.angles.len() <= i {
+            self.config.angles.resize(i + 1, SCR_FAN);
+        }
+        self.config.angles[i] = angles;
+    }
+
     /// The track.
     pub fn track(&self) -> &Track {
         &self.config.track

@@ -1,0 +1,166 @@
+//! `sim`: the embedded TORCS-compatible simulator's command line.
+
+use std::{path::PathBuf, process::ExitCode, sync::Arc, time::Duration};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use sim::{
+    server::{RaceReport, Server, ServerConfig},
+    track::{bundled_tracks_dir, torcs_data_dir},
+    Session, SessionConfig, Track,
+};
+
+/// The embedded TORCS-compatible simulator: TORCS tracks and car1-trb1,
+/// every SCR sensor, and an SCR UDP server that clients cannot tell from
+/// TORCS's.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Serve a race over the SCR protocol (car i on UDP port PORT+i).
+    Serve(ServeArgs),
+    /// List the tracks this simulator can load.
+    Tracks {
+        /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
+        #[arg(long)]
+        torcs_data: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct ServeArgs {
+    /// Track name (bundled, or from torcs-data) or path to a TORCS track XML.
+    #[arg(long, default_value = "opgd-speedway")]
+    track: String,
+    /// Laps to race; the race ends when the leader completes them.
+    #[arg(long, default_value_t = 2)]
+    laps: u32,
+    /// UDP port of car 0.
+    #[arg(long, default_value_t = 3001)]
+    port: u16,
+    /// Number of cars (each needs its own client).
+    #[arg(long, default_value_t = 1)]
+    cars: usize,
+    /// How long to wait for each answer before reusing the last action, us.
+    #[arg(long, default_value_t = 10_000)]
+    timeout_us: u64,
+    /// Add SCR's sensor noise (track x N(1,0.1), opponents x N(1,0.02), focus x N(1,0.01)).
+    #[arg(long)]
+    noisy: bool,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Pace the race at 50 ticks per second of wall time (default: as fast as the clients answer).
+    #[arg(long)]
+    realtime: bool,
+    /// Stop after this many ticks even if the race is not over.
+    #[arg(long)]
+    max_ticks: Option<u64>,
+    /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
+    #[arg(long)]
+    torcs_data: Option<PathBuf>,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
+    match Cli::parse().command {
+        Command::Serve(args) => serve(args),
+        Command::Tracks { torcs_data } => {
+            let data = torcs_data.unwrap_or_else(torcs_data_dir);
+            let mut files: Vec<PathBuf> = std::fs::read_dir(bundled_tracks_dir())
+                .map(|d| d.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "xml")).collect())
+                .unwrap_or_default();
+            files.sort();
+            files.extend(Track::all_in(&data));
+            for f in files {
+                match Track::from_file(&f) {
+                    Ok(t) => println!("{:<20} {:>8.1} m  {:<6} {}", stem(&f), t.length, t.category, t.name),
+                    Err(e) => println!("{:<20} error: {e}", stem(&f)),
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn stem(p: &std::path::Path) -> String {
+    p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+}
+
+fn serve(args: ServeArgs) -> Result<()> {
+    let data = args.torcs_data.clone().unwrap_or_else(torcs_data_dir);
+    let track = Track::load_from(&args.track, &data).with_context(|| format!("cannot load track `{}`", args.track))?;
+    anyhow::ensure!(args.cars >= 1 && args.cars <= 10, "--cars must be 1..=10");
+    let config = ServerConfig {
+        laps: args.laps,
+        port: args.port,
+        bind: [0, 0, 0, 0].into(),
+        timeout: Duration::from_micros(args.timeout_us),
+        realtime: args.realtime,
+        max_ticks: args.max_ticks,
+        verbose: true,
+    };
+    let mut server = Server::bind(config, args.cars)?;
+    eprintln!(
+        "sim: {} ({:.1} m), {} lap(s), {} car(s) on UDP port(s) {:?}; waiting for SCR clients",
+        track.name, track.length, args.laps, args.cars, server.ports()
+    );
+    let mut session = Session::new(SessionConfig { cars: args.cars, noisy: args.noisy, ..SessionConfig::new(Arc::new(track)) });
+    let report = server.run(&mut session, args.seed)?;
+    print_report(&report, args.json);
+    Ok(())
+}
+
+fn print_report(r: &RaceReport, json: bool) {
+    if json {
+        let cars: Vec<String> = r
+            .cars
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let laps: Vec<String> = c.lap_times.iter().map(|t| format!("{t:.3}")).collect();
+                format!(
+                    "{{\"car\":{i},\"laps\":{},\"lap_times\":[{}],\"best_lap\":{},\"damage\":{:.0},\"timeouts\":{}}}",
+                    c.laps,
+                    laps.join(","),
+                    c.best_lap.map_or("null".into(), |b| format!("{b:.3}")),
+                    c.damage,
+                    r.timeouts[i]
+                )
+            })
+            .collect();
+        println!(
+            "{{\"ticks\":{},\"wall_s\":{:.3},\"ticks_per_second\":{:.0},\"restarts\":{},\"cars\":[{}]}}",
+            r.ticks,
+            r.wall_s,
+            r.ticks_per_second(),
+            r.restarts,
+            cars.join(",")
+        );
+        return;
+    }
+    println!("race over: {} ticks in {:.2} s ({:.0} ticks/s)", r.ticks, r.wall_s, r.ticks_per_second());
+    println!("{:<5} {:>5} {:>10} {:>8} {:>9}  lap times", "car", "laps", "best lap", "damage", "timeouts");
+    for (i, c) in r.cars.iter().enumerate() {
+        let laps: Vec<String> = c.lap_times.iter().map(|t| format!("{t:.3}")).collect();
+        let best = c.best_lap.map_or("-".into(), |b| format!("{b:.3}"));
+        println!("{:<5} {:>5} {:>10} {:>8.0} {:>9}  {}", i, c.laps, best, c.damage, r.timeouts[i], laps.join(" "));
+    }
+}

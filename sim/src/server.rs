@@ -1,0 +1,200 @@
+//! The SCR server over UDP, behaving as TORCS's SCR robots do: car `i`
+//! listens on `port + i`; a client identifies with `SCR(init ...)` and gets
+//! `***identified***`; every tick each car is sent its sensor message and the
+//! server waits up to the timeout for the answer, reusing the last action
+//! when none comes (a late answer stays queued, as in TORCS); `(meta 1)`
+//! restarts the race (`***restart***`, then a new init); the end of the race
+//! is `***shutdown***`.
+
+use std::{
+    io,
+    net::{SocketAddr, UdpSocket},
+    time::{Duration, Instant},
+};
+
+use runtime::{
+    scr::{self, ServerMessage, MAX_MESSAGE_LEN},
+    Action,
+};
+
+use crate::session::{CarResult, Session, TICK};
+
+/// How the server runs.
+#[derive(Clone, Debug)]
+pub struct ServerConfig {
+    /// Laps to race (the race ends when the leader completes them).
+    pub laps: u32,
+    /// Port of car 0; car `i` uses `port + i`.
+    pub port: u16,
+    /// Address to bind.
+    pub bind: std::net::IpAddr,
+    /// How long to wait for each answer.
+    pub timeout: Duration,
+    /// Pace ticks at 50 Hz of wall time.
+    pub realtime: bool,
+    /// Give up on the race after this many ticks (None: no limit).
+    pub max_ticks: Option<u64>,
+    /// Print progress lines (identification, timeouts) to stderr.
+    pub verbose: bool,
+}
+
+/// What the race did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RaceReport {
+    /// Per car, in grid order.
+    pub cars: Vec<CarResult>,
+    /// Control ticks run.
+    pub ticks: u64,
+    /// Answers that did not come within the timeout, per car.
+    pub timeouts: Vec<u64>,
+    /// Restarts asked by clients.
+    pub restarts: u64,
+    /// Wall time of the race, s.
+    pub wall_s: f64,
+}
+
+impl RaceReport {
+    /// Control ticks per second of wall time.
+    pub fn ticks_per_second(&self) -> f64 {
+        self.ticks as f64 / self.wall_s.max(1e-9)
+    }
+}
+
+struct Client {
+    socket: UdpSocket,
+    peer: Option<SocketAddr>,
+}
+
+/// Binds one socket per car (`port + i`); call [`Server::run`] to race.
+pub struct Server {
+    clients: Vec<Client>,
+    config: ServerConfig,
+}
+
+impl Server {
+    /// Binds the ports. A port in use is an error naming it.
+    pub fn bind(config: ServerConfig, cars: usize) -> io::Result<Server> {
+        let mut clients = Vec::new();
+        for i in 0..cars {
+            let port = config.port + i as u16;
+            let socket = UdpSocket::bind((config.bind, port))
+                .map_err(|e| io::Error::new(e.kind(), format!("cannot bind UDP port {port} for car {i}: {e}")))?;
+            clients.push(Client { socket, peer: None });
+        }
+        Ok(Server { clients, config })
+    }
+
+    /// The port each car listens on.
+    pub fn ports(&self) -> Vec<u16> {
+        self.clients.iter().map(|c| c.socket.local_addr().map(|a| a.port()).unwrap_or(0)).collect()
+    }
+
+    /// Waits (without limit, as TORCS does) for car `i`'s init; returns the
+    /// rangefinder angles it asked for.
+    fn identify(&mut self, i: usize) -> io::Result<[f32; 19]> {
+        let mut buf = [0u8; MAX_MESSAGE_LEN];
+        let client = &mut self.clients[i];
+        client.socket.set_read_timeout(None)?;
+        loop {
+            let (n, from) = client.socket.recv_from(&mut buf)?;
+            let Ok(init) = scr::parse_init(&buf[..n]) else { continue };
+            if !init.is_scr() {
+                continue;
+            }
+            client.socket.send_to(b"***identified***\0", from)?;
+            client.peer = Some(from);
+            if self.config.verbose {
+                eprintln!("car {i}: client {from} identified");
+            }
+            return Ok(init.angles);
+        }
+    }
+
+    fn send(&self, i: usize, datagram: &[u8]) -> io::Result<()> {
+        let c = &self.clients[i];
+        if let Some(peer) = c.peer {
+            c.socket.send_to(datagram, peer)?;
+        }
+        Ok(())
+    }
+
+    /// Waits up to the timeout for car `i`'s answer.
+    fn answer(&self, i: usize, buf: &mut [u8]) -> io::Result<Option<Action>> {
+        let c = &self.clients[i];
+        c.socket.set_read_timeout(Some(self.config.timeout.max(Duration::from_micros(1))))?;
+        let deadline = Instant::now() + self.config.timeout;
+        loop {
+            match c.socket.recv_from(buf) {
+                Ok((n, from)) if Some(from) == c.peer => {
+                    return Ok(scr::parse_action(&buf[..n]).ok());
+                }
+                Ok(_) => {} // another sender: ignore
+                Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => return Ok(None),
+                Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => return Ok(None),
+                Err(e) => return Err(e),
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+        }
+    }
+
+    /// Identifies every car, races, and shuts the clients down.
+    pub fn run(&mut self, session: &mut Session, seed: u64) -> io::Result<RaceReport> {
+        let cars = self.clients.len();
+        for i in 0..cars {
+            let angles = self.identify(i)?;
+            session.set_angles(i, angles);
+        }
+        session.reset(seed);
+        let started = Instant::now();
+        let mut timeouts = vec![0u64; cars];
+        let mut actions = vec![Action::default(); cars];
+        let mut restarts = 0;
+        let mut ticks = 0u64;
+        let mut out = [0u8; MAX_MESSAGE_LEN];
+        let mut buf = [0u8; MAX_MESSAGE_LEN];
+        'race: loop {
+            if session.results().iter().map(|r| r.laps).max().unwrap_or(0) >= self.config.laps
+                || self.config.max_ticks.is_some_and(|m| ticks >= m)
+            {
+                break;
+            }
+            for i in 0..cars {
+                let sensors = session.sensors(i);
+                let n = ServerMessage::Sensors(sensors).emit(&mut out).map_err(io::Error::other)?;
+                self.send(i, &out[..n])?;
+                match self.answer(i, &mut buf)? {
+                    Some(a) if a.meta == 1 => {
+                        restarts += 1;
+                        self.send(i, b"***restart***\0")?;
+                        let angles = self.identify(i)?;
+                        session.set_angles(i, angles);
+                        session.reset(seed);
+                        actions.iter_mut().for_each(|a| *a = Action::default());
+                        continue 'race;
+                    }
+                    Some(a) => actions[i] = a,
+                    None => {
+                        timeouts[i] += 1;
+                        if self.config.verbose && timeouts[i] <= 3 {
+                            eprintln!("car {i}: Timeout for client answer");
+                        }
+                    }
+                }
+            }
+            session.step_all(&actions);
+            ticks += 1;
+            if self.config.realtime {
+                let due = started + Duration::from_secs_f64(ticks as f64 * TICK);
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+            }
+        }
+        for i in 0..cars {
+            self.send(i, b"***shutdown***\0")?;
+        }
+        Ok(RaceReport { cars: session.results(), ticks, timeouts, restarts, wall_s: started.elapsed().as_secs_f64() })
+    }
+}

@@ -1,0 +1,66 @@
+//! The runtime's built-in controller (what the bot drives with when no model
+//! is given) laps the bundled tracks and real TORCS tracks in the simulator
+//! without leaving the track; the session is deterministic.
+
+use std::sync::Arc;
+
+use runtime::{Driver, DriverConfig, Sensors};
+use sim::{Session, SessionConfig, Track};
+
+/// Drives `laps` laps with the built-in controller; returns lap times, the
+/// largest |trackPos| and the whole sensor stream.
+fn drive(track: &str, laps: u32, max_ticks: usize) -> (Vec<f64>, f32, Vec<Sensors>) {
+    let track = Arc::new(Track::load(track).unwrap());
+    let mut session = Session::new(SessionConfig::new(track));
+    let mut driver = Driver::new(None, DriverConfig::default());
+    let mut s = session.reset(7);
+    let mut worst: f32 = 0.0;
+    let mut stream = Vec::new();
+    for _ in 0..max_ticks {
+        let a = driver.tick(&s);
+        s = session.step(&a);
+        worst = worst.max(s.track_pos.abs());
+        stream.push(s);
+        if session.laps(0) >= laps {
+            break;
+        }
+    }
+    (session.results()[0].lap_times.clone(), worst, stream)
+}
+
+#[test]
+fn built_in_driver_laps_the_bundled_tracks() {
+    for track in ["opgd-speedway", "opgd-oval"] {
+        let (laps, worst, _) = drive(track, 2, 20_000);
+        eprintln!("{track}: laps {laps:?}, max |trackPos| {worst:.3}");
+        assert_eq!(laps.len(), 2, "{track}: {laps:?}");
+        assert!(worst <= 1.0, "{track}: left the track (|trackPos| {worst})");
+    }
+}
+
+#[test]
+fn built_in_driver_laps_g_track_1() {
+    let (laps, worst, _) = drive("g-track-1", 1, 20_000);
+    eprintln!("g-track-1: laps {laps:?}, max |trackPos| {worst:.3}");
+    assert_eq!(laps.len(), 1);
+    assert!(worst <= 1.0, "left the track (|trackPos| {worst})");
+}
+
+#[test]
+fn same_seed_same_actions_bit_identical_stream() {
+    let (_, _, a) = drive("opgd-speedway", 1, 3000);
+    let (_, _, b) = drive("opgd-speedway", 1, 3000);
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        let mut bx = [0u8; 2048];
+        let mut by = [0u8; 2048];
+        // Bit-level: compare the float bits of every field through the debug
+        // form of the bit patterns.
+        assert_eq!(x.emit(&mut bx), y.emit(&mut by));
+        assert_eq!(x.track.map(f32::to_bits), y.track.map(f32::to_bits));
+        assert_eq!(
+            [x.speed_x, x.speed_y, x.angle, x.track_pos, x.rpm, x.dist_raced].map(f32::to_bits),
+            [y.speed_x, y.speed_y, y.angle, y.track_pos, y.rpm, y.dist_raced].map(f32::to_bits)
+        );
+    }
+}
