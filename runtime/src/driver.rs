@@ -94,7 +94,8 @@ impl<'m> Driver<'m> {
             config,
             scratch: Scratch::default(),
             gear: 1,
-            since_shift: 0,
+            // No shift yet: the first one may come at once.
+            since_shift: u32::MAX,
             slow_ticks: 0,
             recovery_ticks: 0,
             last_source: Source::BuiltIn,
@@ -104,7 +105,7 @@ impl<'m> Driver<'m> {
     /// Forgets per-race state (after `***restart***`).
     pub fn reset(&mut self) {
         self.gear = 1;
-        self.since_shift = 0;
+        self.since_shift = u32::MAX;
         self.slow_ticks = 0;
         self.recovery_ticks = 0;
     }

@@ -155,11 +155,10 @@ impl Server {
         let mut out = [0u8; MAX_MESSAGE_LEN];
         let mut buf = [0u8; MAX_MESSAGE_LEN];
         'race: loop {
-            if session.results().iter().map(|r| r.laps).max().unwrap_or(0) >= self.config.laps
-                || self.config.max_ticks.is_some_and(|m| ticks >= m)
-            {
-                break;
-            }
+            // Decided before this tick's messages go out, so every client sees
+            // the tick that finished the race (its lap clock restarting).
+            let finished = session.results().iter().map(|r| r.laps).max().unwrap_or(0) >= self.config.laps
+                || self.config.max_ticks.is_some_and(|m| ticks >= m);
             for i in 0..cars {
                 let sensors = session.sensors(i);
                 let n = ServerMessage::Sensors(sensors).emit(&mut out).map_err(io::Error::other)?;
@@ -182,6 +181,9 @@ impl Server {
                         }
                     }
                 }
+            }
+            if finished {
+                break;
             }
             session.step_all(&actions);
             ticks += 1;

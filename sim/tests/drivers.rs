@@ -64,3 +64,21 @@ fn same_seed_same_actions_bit_identical_stream() {
         );
     }
 }
+
+#[test]
+fn opponents_and_race_position_show_the_other_car() {
+    let track = Arc::new(Track::load("opgd-speedway").unwrap());
+    let mut session = Session::new(SessionConfig { cars: 2, ..SessionConfig::new(track) });
+    session.reset(1);
+    let pole = session.sensors(0);
+    let second = session.sensors(1);
+    let seen = |s: &Sensors| s.opponents.iter().copied().fold(200.0f32, f32::min);
+    // Grid: the second car is 10 m behind and one column over.
+    assert!((seen(&pole) - 11.2).abs() < 1.0, "pole sees {:?}", pole.opponents);
+    assert!((seen(&second) - 11.2).abs() < 1.0);
+    // Sectors run from straight behind (0 and 35) through ahead (17, 18).
+    let behind = pole.opponents.iter().position(|&d| d < 200.0).unwrap();
+    let ahead = second.opponents.iter().position(|&d| d < 200.0).unwrap();
+    assert!(!(9..27).contains(&behind) && (9..27).contains(&ahead), "sectors {behind} and {ahead}");
+    assert_eq!((pole.race_pos, second.race_pos), (1, 1), "no distance raced yet");
+}
