@@ -286,6 +286,12 @@ impl Car {
         [self.params.axle_x[axle], side * self.params.half_track[axle]]
     }
 
+    /// The surfaces under the four wheels. Looked up once per control tick
+    /// (a wheel moves under 2 m in one), which keeps a tick cheap.
+    pub fn surfaces(&self, track: &Track) -> [Surface; 4] {
+        [0, 1, 2, 3].map(|i| self.surface_under(track, i))
+    }
+
     /// The surface under a wheel: main track, side, or beyond.
     fn surface_under(&self, track: &Track, i: usize) -> Surface {
         let o = self.wheel_offset(i);
@@ -316,8 +322,9 @@ impl Car {
         self.engine = (self.engine + torque / p.engine_inertia * DT).clamp(tickover, p.revs[2]);
     }
 
-    /// One physics step of [`DT`].
-    pub fn step(&mut self, ctl: &Controls, track: &Track) {
+    /// One physics step of [`DT`] on the given wheel surfaces
+    /// ([`Car::surfaces`]).
+    pub fn step(&mut self, ctl: &Controls, track: &Track, surfaces: &[Surface; 4]) {
         let p = &self.params;
         let clamp = |v: f64, lo: f64, hi: f64| if v.is_finite() { v.clamp(lo, hi) } else { 0.0 };
         let steer = clamp(ctl.steer, -1.0, 1.0);
@@ -412,7 +419,7 @@ impl Car {
             let vt = wv[0] * cs + wv[1] * sn;
             let vn = -wv[0] * sn + wv[1] * cs;
             let radius = p.tyre_radius[axle];
-            let surface = self.surface_under(track, i);
+            let surface = surfaces[i];
             rolling += fz[i] * surface.rolling_resistance;
             // Below a crawl the slip is taken against 0.05 m/s, so a car at
             // rest can pull away (TORCS relies on tiny numerical speeds).

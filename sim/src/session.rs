@@ -187,8 +187,9 @@ impl Session {
                 }
                 continue;
             }
+            let surfaces = car.surfaces(&track);
             for _ in 0..STEPS_PER_TICK {
-                car.step(&ctl, &track);
+                car.step(&ctl, &track, &surfaces);
             }
         }
         self.ticks += 1;

@@ -132,6 +132,12 @@ pub struct Track {
     pub grid: Grid,
     /// Sub-segment at each metre of `dist`, so lookups are O(1).
     by_metre: Vec<u32>,
+    /// Runs of sub-segments on the same line or circle, merged: the edges a
+    /// ray can hit are the same, and a 200 m beam then crosses a handful of
+    /// segments instead of dozens.
+    pub(crate) merged: Vec<Segment>,
+    /// For each sub-segment, its merged segment.
+    pub(crate) merged_of: Vec<u32>,
 }
 
 /// Wraps an angle to [-pi, pi].
@@ -205,6 +211,40 @@ impl Segment {
     }
 }
 
+/// Merges consecutive sub-segments that lie on one line or one circle.
+fn merge_runs(segments: &[Segment]) -> (Vec<Segment>, Vec<u32>) {
+    let same = |a: &Segment, b: &Segment| {
+        a.kind == b.kind
+            && a.width == b.width
+            && match a.kind {
+                Kind::Straight => (wrap_angle(a.heading - b.heading)).abs() < 1e-12,
+                Kind::Left | Kind::Right => {
+                    (a.radius - b.radius).abs() < 1e-9
+                        && (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]) < 1e-6
+                }
+            }
+    };
+    let mut merged: Vec<Segment> = Vec::new();
+    let mut merged_of = Vec::with_capacity(segments.len());
+    for seg in segments {
+        match merged.last_mut() {
+            Some(run) if same(run, seg) && run.arc + seg.arc < 2.0 * PI - 1e-6 => {
+                run.length += seg.length;
+                run.arc += seg.arc;
+            }
+            _ => {
+                let mut run = seg.clone();
+                run.index = merged.len();
+                merged.push(run);
+            }
+        }
+        merged_of.push((merged.len() - 1) as u32);
+    }
+    // The ring's last run may continue its first (a lap starting mid-run):
+    // keep them apart; a ray walks across the seam like any other boundary.
+    (merged, merged_of)
+}
+
 impl Track {
     /// Builds the ring's lookup tables; `segments` must be laid end to end.
     pub(crate) fn new(name: String, category: String, segments: Vec<Segment>, grid: Grid) -> Track {
@@ -219,7 +259,8 @@ impl Track {
             }
             by_metre.push(seg as u32);
         }
-        Track { name, category, length, segments, grid, by_metre }
+        let (merged, merged_of) = merge_runs(&segments);
+        Track { name, category, length, segments, grid, by_metre, merged, merged_of }
     }
 
     /// The sub-segment holding `dist` (wrapped into the lap).

@@ -115,22 +115,24 @@ impl Track {
         let seg = &self.segments[pos.segment];
         let p = seg.world(pos.along, pos.to_middle);
         let d = [heading.cos(), heading.sin()];
-        let mut i = pos.segment;
+        // Walk the merged runs: the same edges, far fewer boundaries.
+        let runs = &self.merged;
+        let mut i = self.merged_of[pos.segment] as usize;
         let mut t = 0.0;
-        // Each step crosses one segment; a 200 m ray crosses a bounded number.
-        for _ in 0..self.segments.len() * 2 {
+        // Each step crosses one run; a 200 m ray crosses a bounded number.
+        for _ in 0..runs.len() * 2 {
             if t >= RANGE {
                 return RANGE;
             }
-            match self.segments[i].trace(p, d, t) {
+            match runs[i].trace(p, d, t) {
                 Exit::Edge(te) => return te.min(RANGE),
                 Exit::End(tx) => {
                     t = tx;
-                    i = self.next(i);
+                    i = (i + 1) % runs.len();
                 }
                 Exit::Start(tx) => {
                     t = tx;
-                    i = self.prev(i);
+                    i = (i + runs.len() - 1) % runs.len();
                 }
                 Exit::Stuck => return t.min(RANGE),
             }
