@@ -9,7 +9,7 @@ NO_STD_TARGET := thumbv7em-none-eabi
 .PHONY: help setup test check-no-std lint fuzz fuzz-smoke bench demo
 
 help:
-	@echo "make demo    train, export and drive (needs the simulator, issue 3: not yet)"
+	@echo "make demo    sim serve + bot: 2 laps of the default track over SCR UDP"
 	@echo "make test    every test: cargo test, no_std proof, clippy, 15 s fuzz per target"
 	@echo "make bench   criterion benchmarks of the per-tick path"
 	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
@@ -22,6 +22,9 @@ setup:
 	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
 	@command -v c++ >/dev/null || { apt-get update -qq && apt-get install -y -qq g++; }
 	@command -v zcat >/dev/null || { apt-get update -qq && apt-get install -y -qq gzip; }
+	@# Real TORCS tracks for the simulator's fidelity tests (Debian's torcs-data).
+	@test -f /usr/share/games/torcs/tracks/road/g-track-1/g-track-1.xml || [ -n "$${TORCS_DATA:-}" ] || \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends torcs-data; }
 	@command -v cargo-fuzz >/dev/null || $(CARGO) install cargo-fuzz --locked
 
 test: setup
@@ -47,8 +50,11 @@ fuzz: setup
 
 bench: setup
 	$(CARGO) bench -p tests --bench tick
+	$(CARGO) bench -p sim --bench step
+	$(CARGO) bench -p tests --bench udp
 
+# Training arrives with the trainer (issue 4); today the demo drives the
+# runtime's built-in controller.
 demo:
-	@echo "make demo needs the embedded simulator and the trainer (issues 3 and 4), which are not built yet." >&2
-	@echo "Today: 'make test', 'make bench', and 'cargo run -p bot -- --server HOST:3001' against a running SCR server." >&2
-	@exit 2
+	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
+	scripts/demo.sh

@@ -12,7 +12,7 @@ use sim::{Session, SessionConfig, Track};
 fn drive(track: &str, laps: u32, max_ticks: usize) -> (Vec<f64>, f32, Vec<Sensors>) {
     let track = Arc::new(Track::load(track).unwrap());
     let mut session = Session::new(SessionConfig::new(track));
-    let mut driver = Driver::new(None, DriverConfig::default());
+    let mut driver = Driver::new(None, DriverConfig { angles: sim::session::SCR_FAN, ..DriverConfig::default() });
     let mut s = session.reset(7);
     let mut worst: f32 = 0.0;
     let mut stream = Vec::new();

@@ -11,3 +11,5 @@ pub fn torcs_trace(name: &str) -> Vec<String> {
 }
 
 pub mod replay;
+
+pub mod race;
