@@ -15,7 +15,10 @@
 
 use std::f64::consts::PI;
 
-use crate::track::{wrap_angle, Surface, Track, TrackPos};
+use crate::{
+    params::Params,
+    track::{wrap_angle, Surface, Track, TrackPos},
+};
 
 /// Physics step, s (TORCS `RCM_MAX_DT_SIMU`).
 pub const DT: f64 = 0.002;
@@ -99,13 +102,73 @@ pub struct CarParams {
     pub body: [f64; 2],
 }
 
-impl CarParams {
-    /// car1-trb1, the SCR car (values of TORCS-PHYSICS.md section 7).
-    pub fn car1_trb1() -> CarParams {
+/// A car as its TORCS XML describes it, in SI units: the raw numbers from
+/// which [`CarParams`] derives everything the dynamics use.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CarSpec {
+    /// `Car/mass`, kg.
+    pub mass: f64,
+    /// `Car/initial fuel`, l.
+    pub fuel: f64,
+    /// `Car/GC height`, m.
+    pub gc_height: f64,
+    /// `Car/front-rear weight repartition`.
+    pub front_weight: f64,
+    /// `Car/mass repartition coefficient`.
+    pub mass_repartition: f64,
+    /// `Car/body length`, `body width`, m.
+    pub body: [f64; 2],
+    /// `Engine/fuel cons factor`.
+    pub fuel_cons: f64,
+    /// `Engine/tickover`, `revs limiter`, `revs maxi`, rad/s.
+    pub revs: [f64; 3],
+    /// `Engine/inertia` (category file), kg m^2.
+    pub engine_inertia: f64,
+    /// `Engine/data points`: (rad/s, N m).
+    pub torque_curve: Vec<(f64, f64)>,
+    /// `Gearbox/gears/r,1..6`: ratio, inertia, efficiency.
+    pub gears: [[f64; 3]; 7],
+    /// `Gearbox/shift time`, s.
+    pub shift_time: f64,
+    /// `Rear Differential/ratio`.
+    pub final_ratio: f64,
+    /// `Aerodynamics/Cx`, `front area` (m^2).
+    pub cx_area: [f64; 2],
+    /// `Aerodynamics/front Clift`, `rear Clift`.
+    pub clift: [f64; 2],
+    /// Wings: (area m^2, angle rad), front then rear.
+    pub wings: [[f64; 2]; 2],
+    /// `Front Axle/xpos`, `Rear Axle/xpos`, m.
+    pub axle_xpos: [f64; 2],
+    /// Roll centre heights, m: front, rear.
+    pub roll_centre: [f64; 2],
+    /// Wheel `ypos` magnitude, m: front, rear.
+    pub wheel_ypos: [f64; 2],
+    /// Tyres: rim diameter, width, height/width ratio (m, m, 1): front, rear.
+    pub tyres: [[f64; 3]; 2],
+    /// Wheel `ride height`, m: front, rear.
+    pub ride_height: [f64; 2],
+    /// Wheel `camber`, rad: front, rear.
+    pub camber: [f64; 2],
+    /// Wheel `mu`, `stiffness`, `dynamic friction`.
+    pub tyre: [f64; 3],
+    /// Wheel `inertia`, kg m^2.
+    pub wheel_inertia: f64,
+    /// Suspension `spring` (N/m) and `bellcrank`.
+    pub spring: [f64; 2],
+    /// `Brake System/front-rear brake repartition`, `max pressure` (Pa).
+    pub brake_system: [f64; 2],
+    /// Brakes: disk diameter (m), piston area (m^2), mu: front, rear.
+    pub brakes: [[f64; 3]; 2],
+    /// `Steer/steer lock` (rad), `max steer speed` (rad/s).
+    pub steer: [f64; 2],
+}
+
+impl CarSpec {
+    /// car1-trb1, the SCR car, as torcs-data 1.3.7 ships it (and
+    /// categories/trb1.xml for the engine inertia).
+    pub fn car1_trb1() -> CarSpec {
         let rpm = 2.0 * PI / 60.0;
-        let c: f64 = 2.0 - 2.0 / PI * 0.8f64.asin();
-        let b = 20.0 / c;
-        let camber = |deg: f64| 1.0 + 0.05 * (-(deg.to_radians()) * 18.0).sin();
         let curve = [
             (0.0, 100.0),
             (1000.0, 160.0),
@@ -119,50 +182,189 @@ impl CarParams {
             (9000.0, 415.0),
             (10000.0, 360.0),
         ];
-        let wing = |area: f64, deg: f64| {
-            let kx = -1.23 * area;
-            (kx * (deg as f64).to_radians().sin(), 4.0 * kx * (deg as f64).to_radians().sin())
-        };
-        let (fwx, fwz) = wing(0.25, 6.0);
-        let (rwx, rwz) = wing(0.7, 14.0);
-        let piston = |diam_mm: f64, area_cm2: f64, rep: f64| 29000e3 * rep * area_cm2 * 1e-4 * 0.4 * diam_mm * 1e-3 / 2.0;
-        CarParams {
+        CarSpec {
             mass: 1150.0,
             fuel: 94.0,
-            fuel_cons: 1.1,
-            front_weight: 0.52,
             gc_height: 0.25,
-            izz: 1113.0,
-            axle_x: [1.267, -1.373],
-            half_track: [0.84, 0.80],
-            roll_centre: [0.07, 0.09],
-            ride_height: [0.09, 0.105],
-            wheel_rate: 118_800.0,
-            tyre_radius: [0.3306, 0.3276],
-            tyre_mu: 1.6,
-            tyre_bce: [b, c, 0.7],
-            load_factor: [0.8, 1.6],
-            op_load: [3519.0, 3248.0],
-            camber_factor: [camber(-4.0), camber(-3.0)],
-            wheel_inertia: 1.22,
-            skid_factor: 0.3,
+            front_weight: 0.52,
+            mass_repartition: 0.62,
+            body: [4.52, 1.94],
+            fuel_cons: 1.19,
             revs: [900.0 * rpm, 9152.0 * rpm, 10000.0 * rpm],
             engine_inertia: 0.2,
             torque_curve: curve.iter().map(|&(r, t)| (r * rpm, t)).collect(),
-            gear_ratios: [-4.0, 3.0, 1.9, 1.4, 1.1, 0.9, 0.77],
-            gear_inertia: [0.0037, 0.003, 0.0037, 0.0048, 0.0064, 0.0107, 0.0150],
-            gear_efficiency: [0.957, 0.955, 0.957, 0.950, 0.983, 0.948, 0.940],
-            final_ratio: 4.5,
+            gears: [
+                [-4.0, 0.0037, 0.957],
+                [3.0, 0.003, 0.955],
+                [1.9, 0.0037, 0.957],
+                [1.4, 0.0048, 0.950],
+                [1.1, 0.0064, 0.983],
+                [0.9, 0.0107, 0.948],
+                [0.77, 0.0150, 0.940],
+            ],
             shift_time: 0.15,
-            drag: 0.645 * 0.35 * 1.92,
+            final_ratio: 4.5,
+            cx_area: [0.35, 1.92],
             clift: [0.69, 0.70],
+            wings: [[0.25, 6f64.to_radians()], [0.7, 14f64.to_radians()]],
+            axle_xpos: [1.22, -1.42],
+            roll_centre: [0.07, 0.09],
+            wheel_ypos: [0.84, 0.80],
+            tyres: [[18.0 * 0.0254, 0.255, 0.40], [18.0 * 0.0254, 0.330, 0.30]],
+            ride_height: [0.09, 0.105],
+            camber: [-4f64.to_radians(), -3f64.to_radians()],
+            tyre: [1.6, 20.0, 0.8],
+            wheel_inertia: 1.22,
+            spring: [5500.0 * 0.453_592_37 / 0.0254, 1.1],
+            brake_system: [0.54, 29000e3],
+            brakes: [[0.38, 50e-4, 0.4], [0.33, 25e-4, 0.4]],
+            steer: [21f64.to_radians(), 360f64.to_radians()],
+        }
+    }
+
+    /// Reads a TORCS car XML over `base` (values the file lacks keep the
+    /// base's: TORCS merges the car over its category the same way).
+    pub fn from_params(params: &Params, base: &CarSpec) -> CarSpec {
+        let r = &params.root;
+        let num = |path: &str, name: &str, default: f64| r.path(path).and_then(|s| s.num(name)).unwrap_or(default);
+        let mut c = base.clone();
+        c.mass = num("Car", "mass", c.mass);
+        c.fuel = num("Car", "initial fuel", c.fuel);
+        c.gc_height = num("Car", "GC height", c.gc_height);
+        c.front_weight = num("Car", "front-rear weight repartition", c.front_weight);
+        c.mass_repartition = num("Car", "mass repartition coefficient", c.mass_repartition);
+        c.body = [num("Car", "body length", c.body[0]), num("Car", "body width", c.body[1])];
+        c.fuel_cons = num("Engine", "fuel cons factor", c.fuel_cons);
+        c.revs = [
+            num("Engine", "tickover", c.revs[0]),
+            num("Engine", "revs limiter", c.revs[1]),
+            num("Engine", "revs maxi", c.revs[2]),
+        ];
+        c.engine_inertia = num("Engine", "inertia", c.engine_inertia);
+        if let Some(points) = r.path("Engine/data points") {
+            let curve: Vec<(f64, f64)> =
+                points.sections.iter().filter_map(|p| Some((p.num("rpm")?, p.num("Tq")?))).collect();
+            if curve.len() >= 2 {
+                c.torque_curve = curve;
+            }
+        }
+        for (k, name) in ["r", "1", "2", "3", "4", "5", "6"].iter().enumerate() {
+            let path = format!("Gearbox/gears/{name}");
+            c.gears[k] =
+                [num(&path, "ratio", c.gears[k][0]), num(&path, "inertia", c.gears[k][1]), num(&path, "efficiency", c.gears[k][2])];
+        }
+        c.shift_time = num("Gearbox", "shift time", c.shift_time);
+        c.final_ratio = num("Rear Differential", "ratio", c.final_ratio);
+        c.cx_area = [num("Aerodynamics", "Cx", c.cx_area[0]), num("Aerodynamics", "front area", c.cx_area[1])];
+        c.clift = [num("Aerodynamics", "front Clift", c.clift[0]), num("Aerodynamics", "rear Clift", c.clift[1])];
+        for (k, wing) in ["Front Wing", "Rear Wing"].iter().enumerate() {
+            c.wings[k] = [num(wing, "area", c.wings[k][0]), num(wing, "angle", c.wings[k][1])];
+        }
+        for (k, axle) in ["Front Axle", "Rear Axle"].iter().enumerate() {
+            c.axle_xpos[k] = num(axle, "xpos", c.axle_xpos[k]);
+            c.roll_centre[k] = num(axle, "roll center height", c.roll_centre[k]);
+        }
+        for (k, wheel) in ["Front Right Wheel", "Rear Right Wheel"].iter().enumerate() {
+            c.wheel_ypos[k] = num(wheel, "ypos", -c.wheel_ypos[k]).abs();
+            c.tyres[k] = [
+                num(wheel, "rim diameter", c.tyres[k][0]),
+                num(wheel, "tire width", c.tyres[k][1]),
+                num(wheel, "tire height-width ratio", c.tyres[k][2]),
+            ];
+            c.ride_height[k] = num(wheel, "ride height", c.ride_height[k]);
+            c.camber[k] = num(wheel, "camber", c.camber[k]);
+        }
+        c.tyre = [
+            num("Front Right Wheel", "mu", c.tyre[0]),
+            num("Front Right Wheel", "stiffness", c.tyre[1]),
+            num("Front Right Wheel", "dynamic friction", c.tyre[2]),
+        ];
+        c.wheel_inertia = num("Front Right Wheel", "inertia", c.wheel_inertia);
+        c.spring = [num("Front Right Suspension", "spring", c.spring[0]), num("Front Right Suspension", "bellcrank", c.spring[1])];
+        c.brake_system = [
+            num("Brake System", "front-rear brake repartition", c.brake_system[0]),
+            num("Brake System", "max pressure", c.brake_system[1]),
+        ];
+        for (k, brake) in ["Front Right Brake", "Rear Right Brake"].iter().enumerate() {
+            c.brakes[k] =
+                [num(brake, "disk diameter", c.brakes[k][0]), num(brake, "piston area", c.brakes[k][1]), num(brake, "mu", c.brakes[k][2])];
+        }
+        c.steer = [num("Steer", "steer lock", c.steer[0]), num("Steer", "max steer speed", c.steer[1])];
+        c
+    }
+
+    /// Loads `<torcs data>/cars/NAME/NAME.xml` merged over car1-trb1's values.
+    pub fn load(name: &str, torcs_data: &std::path::Path) -> Result<CarSpec, crate::params::ParamsError> {
+        let path = torcs_data.join("cars").join(name).join(format!("{name}.xml"));
+        let params = Params::read(&path)?;
+        Ok(CarSpec::from_params(&params, &CarSpec::car1_trb1()))
+    }
+}
+
+impl CarParams {
+    /// car1-trb1, the SCR car, with no TORCS data needed.
+    pub fn car1_trb1() -> CarParams {
+        CarParams::from_spec(&CarSpec::car1_trb1())
+    }
+
+    /// Derives the dynamics' values (TORCS-PHYSICS.md section 7 shows each).
+    pub fn from_spec(c: &CarSpec) -> CarParams {
+        let g = G;
+        let wheelbase = c.axle_xpos[0] - c.axle_xpos[1];
+        let [mu, stiffness, dynamic_friction] = c.tyre;
+        let pacejka_c = 2.0 - 2.0 / PI * dynamic_friction.asin();
+        let camber = |a: f64| 1.0 + 0.05 * (-a * 18.0).sin();
+        let wing = |[area, angle]: [f64; 2]| {
+            let kx = -1.23 * area;
+            (kx * angle.sin(), 4.0 * kx * angle.sin())
+        };
+        let (fwx, fwz) = wing(c.wings[0]);
+        let (rwx, rwz) = wing(c.wings[1]);
+        let weight0 = [c.mass * g * c.front_weight / 2.0, c.mass * g * (1.0 - c.front_weight) / 2.0];
+        let [rep, pressure] = c.brake_system;
+        let brake = |k: usize, share: f64| {
+            let [diam, area, bmu] = c.brakes[k];
+            pressure * share * diam / 2.0 * area * bmu
+        };
+        let (l, w) = (c.body[0], c.body[1]);
+        CarParams {
+            mass: c.mass,
+            fuel: c.fuel,
+            fuel_cons: c.fuel_cons,
+            front_weight: c.front_weight,
+            gc_height: c.gc_height,
+            izz: c.mass * (w * w + c.mass_repartition.powi(2) * l * l) / 12.0,
+            // The CG sits where the weight repartition puts it.
+            axle_x: [wheelbase * (1.0 - c.front_weight), -wheelbase * c.front_weight],
+            half_track: c.wheel_ypos,
+            roll_centre: c.roll_centre,
+            ride_height: c.ride_height,
+            wheel_rate: c.spring[0] * c.spring[1] * c.spring[1],
+            tyre_radius: c.tyres.map(|[rim, width, ratio]| rim / 2.0 + width * ratio),
+            tyre_mu: mu,
+            tyre_bce: [stiffness / pacejka_c, pacejka_c, 0.7],
+            load_factor: [0.8, 1.6],
+            op_load: weight0.map(|w| 1.2 * w),
+            camber_factor: c.camber.map(camber),
+            wheel_inertia: c.wheel_inertia,
+            skid_factor: 0.3,
+            revs: c.revs,
+            engine_inertia: c.engine_inertia,
+            torque_curve: c.torque_curve.clone(),
+            gear_ratios: c.gears.map(|g| g[0]),
+            gear_inertia: c.gears.map(|g| g[1]),
+            gear_efficiency: c.gears.map(|g| g[2]),
+            final_ratio: c.final_ratio,
+            shift_time: c.shift_time,
+            drag: 0.645 * c.cx_area[0] * c.cx_area[1],
+            clift: c.clift,
             wing_x: [fwx, rwx],
             wing_z: [fwz, rwz],
-            brake_torque: [piston(380.0, 50.0, 0.54), piston(330.0, 25.0, 0.46)],
-            steer_lock: 21f64.to_radians(),
-            steer_rate: 2.0 * PI,
-            wheelbase: 2.64,
-            body: [4.52, 1.94],
+            brake_torque: [brake(0, rep), brake(1, 1.0 - rep)],
+            steer_lock: c.steer[0],
+            steer_rate: c.steer[1],
+            wheelbase,
+            body: c.body,
         }
     }
 

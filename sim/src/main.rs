@@ -5,6 +5,7 @@ use std::{path::PathBuf, process::ExitCode, sync::Arc, time::Duration};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use sim::{
+    car::{CarParams, CarSpec},
     server::{RaceReport, Server, ServerConfig},
     track::{bundled_tracks_dir, torcs_data_dir},
     Session, SessionConfig, Track,
@@ -64,6 +65,10 @@ struct ServeArgs {
     /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
     #[arg(long)]
     torcs_data: Option<PathBuf>,
+    /// Car from the TORCS data folder (cars/NAME/NAME.xml); car1-trb1's
+    /// built-in values when that car is not installed.
+    #[arg(long, default_value = "car1-trb1")]
+    car: String,
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
@@ -122,7 +127,14 @@ fn serve(args: ServeArgs) -> Result<()> {
         "sim: {} ({:.1} m), {} lap(s), {} car(s) on UDP port(s) {:?}; waiting for SCR clients",
         track.name, track.length, args.laps, args.cars, server.ports()
     );
-    let mut session = Session::new(SessionConfig { cars: args.cars, noisy: args.noisy, ..SessionConfig::new(Arc::new(track)) });
+    let spec = match CarSpec::load(&args.car, &data) {
+        Ok(spec) => spec,
+        Err(_) if args.car == "car1-trb1" => CarSpec::car1_trb1(),
+        Err(e) => return Err(e).with_context(|| format!("cannot load car `{}`", args.car)),
+    };
+    let car = CarParams::from_spec(&spec);
+    let mut session =
+        Session::new(SessionConfig { cars: args.cars, noisy: args.noisy, car, ..SessionConfig::new(Arc::new(track)) });
     let report = server.run(&mut session, args.seed)?;
     print_report(&report, args.json);
     Ok(())

@@ -82,3 +82,22 @@ fn opponents_and_race_position_show_the_other_car() {
     assert!(!(9..27).contains(&behind) && (9..27).contains(&ahead), "sectors {behind} and {ahead}");
     assert_eq!((pole.race_pos, second.race_pos), (1, 1), "no distance raced yet");
 }
+
+#[test]
+fn car1_trb1_from_torcs_data_equals_the_built_in_values() {
+    let data = sim::track::torcs_data_dir();
+    let loaded = sim::car::CarSpec::load("car1-trb1", &data).expect("torcs-data's car1-trb1 (make test installs it)");
+    let built_in = sim::car::CarSpec::car1_trb1();
+    let (a, b) = (sim::car::CarParams::from_spec(&loaded), sim::car::CarParams::from_spec(&built_in));
+    // Same numbers up to unit-conversion rounding.
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-6 * x.abs().max(1.0);
+    assert!(close(a.mass, b.mass) && close(a.izz, b.izz) && close(a.drag, b.drag), "{a:?}\n{b:?}");
+    for k in 0..2 {
+        assert!(close(a.tyre_radius[k], b.tyre_radius[k]));
+        assert!(close(a.brake_torque[k], b.brake_torque[k]), "brakes {:?} {:?}", a.brake_torque, b.brake_torque);
+        assert!(close(a.wing_z[k], b.wing_z[k]) && close(a.axle_x[k], b.axle_x[k]));
+    }
+    assert!(close(a.wheel_rate, b.wheel_rate) && close(a.steer_lock, b.steer_lock));
+    assert_eq!(a.gear_ratios, b.gear_ratios);
+    assert_eq!(a.torque_curve.len(), b.torque_curve.len());
+}
