@@ -660,18 +660,12 @@ impl Car {
         let drive = torque * ratio * (3.0 * transfer).min(1.0);
         let efficiency = p.gear_efficiency[gear_index];
         let driven_inertia = p.gear_inertia[gear_index] * ratio * ratio / 2.0 + p.wheel_inertia / efficiency;
-        for i in 0..4 {
+        for (i, (spin, tyre_torque)) in self.spin.iter_mut().zip(spin_torque).enumerate() {
             let (inertia, drive_i) = if i >= RL { (driven_inertia, drive / 2.0) } else { (p.wheel_inertia, 0.0) };
-            let before = self.spin[i];
-            self.spin[i] += DT * (drive_i - spin_torque[i]) / inertia;
+            *spin += DT * (drive_i - tyre_torque) / inertia;
             // Brake torque opposes the spin and cannot reverse it.
             let brake_dw = brake * p.brake_torque[i / 2] * DT / inertia;
-            if self.spin[i] > 0.0 {
-                self.spin[i] = (self.spin[i] - brake_dw).max(0.0);
-            } else {
-                self.spin[i] = (self.spin[i] + brake_dw).min(0.0);
-            }
-            let _ = before;
+            *spin = if *spin > 0.0 { (*spin - brake_dw).max(0.0) } else { (*spin + brake_dw).min(0.0) };
         }
         // Limited slip: keep the rear wheels within 3 % of each other.
         let (a, bw) = (self.spin[RL], self.spin[RR]);

@@ -7,7 +7,7 @@ use clap::{Parser, Subcommand};
 use sim::{
     car::{CarParams, CarSpec},
     server::{RaceReport, Server, ServerConfig},
-    track::{bundled_tracks_dir, torcs_data_dir},
+    track::{torcs_data_dir, BUNDLED_TRACKS},
     Session, SessionConfig, Track,
 };
 
@@ -89,12 +89,11 @@ fn run() -> Result<()> {
         Command::Serve(args) => serve(args),
         Command::Tracks { torcs_data } => {
             let data = torcs_data.unwrap_or_else(torcs_data_dir);
-            let mut files: Vec<PathBuf> = std::fs::read_dir(bundled_tracks_dir())
-                .map(|d| d.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "xml")).collect())
-                .unwrap_or_default();
-            files.sort();
-            files.extend(Track::all_in(&data));
-            for f in files {
+            for (name, _) in BUNDLED_TRACKS {
+                let t = Track::load(name)?;
+                println!("{:<20} {:>8.1} m  {:<6} {} (bundled)", name, t.length, t.category, t.name);
+            }
+            for f in Track::all_in(&data) {
                 match Track::from_file(&f) {
                     Ok(t) => println!("{:<20} {:>8.1} m  {:<6} {}", stem(&f), t.length, t.category, t.name),
                     Err(e) => println!("{:<20} error: {e}", stem(&f)),
@@ -113,6 +112,13 @@ fn serve(args: ServeArgs) -> Result<()> {
     let data = args.torcs_data.clone().unwrap_or_else(torcs_data_dir);
     let track = Track::load_from(&args.track, &data).with_context(|| format!("cannot load track `{}`", args.track))?;
     anyhow::ensure!(args.cars >= 1 && args.cars <= 10, "--cars must be 1..=10");
+    let spec = match CarSpec::load(&args.car, &data) {
+        Ok(spec) => spec,
+        Err(_) if args.car == "car1-trb1" => CarSpec::car1_trb1(),
+        Err(e) => return Err(e).with_context(|| format!("cannot load car `{}`", args.car)),
+    };
+    let car = CarParams::from_spec(&spec);
+
     let config = ServerConfig {
         laps: args.laps,
         port: args.port,
@@ -127,12 +133,6 @@ fn serve(args: ServeArgs) -> Result<()> {
         "sim: {} ({:.1} m), {} lap(s), {} car(s) on UDP port(s) {:?}; waiting for SCR clients",
         track.name, track.length, args.laps, args.cars, server.ports()
     );
-    let spec = match CarSpec::load(&args.car, &data) {
-        Ok(spec) => spec,
-        Err(_) if args.car == "car1-trb1" => CarSpec::car1_trb1(),
-        Err(e) => return Err(e).with_context(|| format!("cannot load car `{}`", args.car)),
-    };
-    let car = CarParams::from_spec(&spec);
     let mut session =
         Session::new(SessionConfig { cars: args.cars, noisy: args.noisy, car, ..SessionConfig::new(Arc::new(track)) });
     let report = server.run(&mut session, args.seed)?;

@@ -236,12 +236,12 @@ impl Session {
                 let push = (min - dist) / 2.0;
                 let (left, right) = self.cars.split_at_mut(j);
                 let (a, b) = (&mut left[i], &mut right[0]);
-                for k in 0..2 {
-                    a.pos[k] -= n_[k] * push;
-                    b.pos[k] += n_[k] * push;
+                for (k, nk) in n_.iter().enumerate() {
+                    a.pos[k] -= nk * push;
+                    b.pos[k] += nk * push;
                     if closing > 0.0 {
-                        a.vel[k] -= n_[k] * closing;
-                        b.vel[k] += n_[k] * closing;
+                        a.vel[k] -= nk * closing;
+                        b.vel[k] += nk * closing;
                     }
                 }
                 if closing > 0.0 {

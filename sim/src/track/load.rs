@@ -51,10 +51,12 @@ pub fn torcs_data_dir() -> PathBuf {
     std::env::var_os("TORCS_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from("/usr/share/games/torcs"))
 }
 
-/// The tracks shipped in this repository (`sim/tracks/NAME.xml`).
-pub fn bundled_tracks_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tracks"))
-}
+/// The project's own tracks (`sim/tracks/NAME.xml`), built into the binary
+/// so the default needs neither TORCS nor the source tree.
+pub const BUNDLED_TRACKS: &[(&str, &str)] = &[
+    ("opgd-speedway", include_str!("../../tracks/opgd-speedway.xml")),
+    ("opgd-oval", include_str!("../../tracks/opgd-oval.xml")),
+];
 
 impl Track {
     /// Loads a track by file path, or by name: the project's bundled tracks
@@ -69,11 +71,12 @@ impl Track {
         if name_or_path.ends_with(".xml") || as_path.is_file() {
             return Track::from_file(as_path);
         }
-        let bundled = bundled_tracks_dir().join(format!("{name_or_path}.xml"));
-        if bundled.is_file() {
-            return Track::from_file(&bundled);
+        if let Some((name, text)) = BUNDLED_TRACKS.iter().find(|(n, _)| *n == name_or_path) {
+            let path = PathBuf::from(format!("<bundled>/{name}.xml"));
+            let params = Params::parse(text, Path::new("."), &path)?;
+            return Ok(build(&params)?);
         }
-        let mut searched = vec![bundled_tracks_dir()];
+        let mut searched = vec![PathBuf::from("<bundled tracks>")];
         for category in ["road", "oval", "dirt"] {
             let dir = torcs_data.join("tracks").join(category);
             let file = dir.join(name_or_path).join(format!("{name_or_path}.xml"));
@@ -134,7 +137,7 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
         .ok_or_else(|| params.error("Main Track", "no `Track Segments` section"))?;
     let list = main.section(list_name).ok_or_else(|| params.error("Main Track", "no segments"))?;
     let width = main.num("width").unwrap_or(15.0);
-    if !(width > 0.0) {
+    if width.is_nan() || width <= 0.0 {
         return Err(params.error("Main Track", "width must be positive"));
     }
     let global_step = main.num("profil steps length").unwrap_or(0.0);
@@ -178,13 +181,13 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
                 let r = seg.num("radius").ok_or_else(|| params.error(&at, "curve without `radius`"))?;
                 let re = seg.num("end radius").unwrap_or(r);
                 let arc = seg.num("arc").ok_or_else(|| params.error(&at, "curve without `arc`"))?;
-                if !(r > width / 2.0 && re > width / 2.0 && arc > 0.0) {
+                if r <= width / 2.0 || re <= width / 2.0 || arc <= 0.0 || r.is_nan() || re.is_nan() || arc.is_nan() {
                     return Err(params.error(&at, "radius must exceed half the width, arc must be positive"));
                 }
                 ((r + re) / 2.0 * arc, r, re, arc)
             }
         };
-        if !(length > 0.0) {
+        if length.is_nan() || length <= 0.0 {
             return Err(params.error(&at, "segment length must be positive"));
         }
         let steps = profil_steps(seg, length, global_step);

@@ -14,7 +14,7 @@
 mod load;
 mod raycast;
 
-pub use load::{bundled_tracks_dir, torcs_data_dir, TrackError};
+pub use load::{torcs_data_dir, TrackError, BUNDLED_TRACKS};
 
 use std::f64::consts::PI;
 
@@ -248,8 +248,8 @@ fn merge_runs(segments: &[Segment]) -> (Vec<Segment>, Vec<u32>) {
 impl Track {
     /// Builds the ring's lookup tables; `segments` must be laid end to end.
     pub(crate) fn new(name: String, category: String, segments: Vec<Segment>, grid: Grid) -> Track {
-        let length = segments.iter().map(|s| s.length).sum();
-        let metres = (length as f64).ceil() as usize + 1;
+        let length: f64 = segments.iter().map(|s| s.length).sum();
+        let metres = length.ceil() as usize + 1;
         let mut by_metre = Vec::with_capacity(metres);
         let mut seg = 0;
         for m in 0..metres {
