@@ -13,7 +13,7 @@
 //! Backends agree within 1e-5 (their sums run in different orders); each is
 //! bit-identical from run to run.
 
-use export::{Activation, LayerShape, LoadedNetwork, MAX_LAYERS, MAX_WIDTH};
+use export::{Activation, LayerShape, LoadedNetwork, MAX_WIDTH};
 
 /// How the affine map `W x + b` is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -118,8 +118,7 @@ impl core::error::Error for WidthMismatch {}
 /// A network whose weights are borrowed from a loaded model's buffer.
 #[derive(Clone, Copy, Debug)]
 pub struct Mlp<'w> {
-    layers: [LayerShape; MAX_LAYERS],
-    n_layers: usize,
+    net: LoadedNetwork,
     weights: &'w [f32],
 }
 
@@ -128,27 +127,23 @@ impl<'w> Mlp<'w> {
     /// `None` when the buffer does not hold the network's weights.
     pub fn new(net: &LoadedNetwork, buffer: &'w [f32]) -> Option<Mlp<'w>> {
         let weights = buffer.get(net.offset..net.offset + net.len)?;
-        let shapes = net.layers();
-        let mut layers = [shapes[0]; MAX_LAYERS];
-        layers[..shapes.len()].copy_from_slice(shapes);
-        let mlp = Mlp { layers, n_layers: shapes.len(), weights };
-        let params: usize = mlp.layers().iter().map(LayerShape::param_count).sum();
-        (params == weights.len()).then_some(mlp)
+        let params: usize = net.layers().iter().map(LayerShape::param_count).sum();
+        (params == weights.len()).then_some(Mlp { net: *net, weights })
     }
 
     /// Layer shapes, input to output.
     pub fn layers(&self) -> &[LayerShape] {
-        &self.layers[..self.n_layers]
+        self.net.layers()
     }
 
     /// Input width.
     pub fn inputs(&self) -> usize {
-        self.layers[0].inputs as usize
+        self.net.inputs()
     }
 
     /// Output width.
     pub fn outputs(&self) -> usize {
-        self.layers[self.n_layers - 1].outputs as usize
+        self.net.outputs()
     }
 
     /// Runs the network on `input` into `output` with the given backend.

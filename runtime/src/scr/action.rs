@@ -79,20 +79,25 @@ fn finite_or_zero(v: f32) -> f32 {
     }
 }
 
-fn float_group(w: &mut Writer<'_>, name: &str, v: f32) -> Result<(), EmitError> {
+/// `(name value)`, the value written by `value`.
+fn group<'b>(
+    w: &mut Writer<'b>,
+    name: &str,
+    value: impl FnOnce(&mut Writer<'b>) -> Result<(), EmitError>,
+) -> Result<(), EmitError> {
     w.bytes(b"(")?;
     w.bytes(name.as_bytes())?;
     w.bytes(b" ")?;
-    w.float_exact(v)?;
+    value(w)?;
     w.bytes(b")")
 }
 
+fn float_group(w: &mut Writer<'_>, name: &str, v: f32) -> Result<(), EmitError> {
+    group(w, name, |w| w.float_exact(v))
+}
+
 fn int_group(w: &mut Writer<'_>, name: &str, v: i32) -> Result<(), EmitError> {
-    w.bytes(b"(")?;
-    w.bytes(name.as_bytes())?;
-    w.bytes(b" ")?;
-    w.int(v)?;
-    w.bytes(b")")
+    group(w, name, |w| w.int(v))
 }
 
 /// Parses an action datagram; see [`Action::parse`].
