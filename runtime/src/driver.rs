@@ -149,6 +149,14 @@ impl<'m> Driver<'m> {
             None => (self.built_in(s), Source::BuiltIn),
         };
         self.last_source = source;
+        self.complete(s, pedals)
+    }
+
+    /// Turns steer, accel and brake (from a policy, clipped here) into the
+    /// full action: gear by rpm, launch clutch, focus. The trainer's
+    /// environments call this, so a policy trains on exactly the gear and
+    /// clutch logic it will drive with.
+    pub fn complete(&mut self, s: &Sensors, pedals: [f32; ACTION_DIM]) -> Action {
         let [steer, accel, brake] = obs::clip_action(pedals);
         let gear = self.shift(s);
         Action {

@@ -8,10 +8,12 @@
 //! * [`car`]: the dynamics;
 //! * [`session`]: a race in process with every SCR sensor;
 //! * [`reference`]: the controller of the real captures;
+//! * [`rng`]: the seedable generator behind noise (and the trainer's);
 //! * [`server`]: the SCR UDP server.
 pub mod car;
 pub mod params;
 pub mod reference;
+pub mod rng;
 pub mod server;
 pub mod session;
 pub mod track;

@@ -8,6 +8,7 @@ use runtime::{Action, Sensors};
 
 use crate::{
     car::{Car, CarParams, Controls, DT},
+    rng::Rng,
     track::{wrap_angle, Track},
 };
 
@@ -93,7 +94,7 @@ pub struct Session {
 impl Session {
     /// A session at its start grid (call [`Session::reset`] to start).
     pub fn new(config: SessionConfig) -> Session {
-        let mut s = Session { cars: Vec::new(), race: Vec::new(), ticks: 0, rng: Rng(0), config };
+        let mut s = Session { cars: Vec::new(), race: Vec::new(), ticks: 0, rng: Rng::new(0), config };
         s.reset(0);
         s
     }
@@ -141,7 +142,7 @@ impl Session {
             })
             .collect();
         self.ticks = 0;
-        self.rng = Rng(seed ^ 0x5DEE_CE66_D1CE_5EED);
+        self.rng = Rng::new(seed ^ 0x5DEE_CE66_D1CE_5EED);
         self.sensors(0)
     }
 
@@ -351,25 +352,5 @@ impl Session {
     /// Laps completed by car `i`.
     pub fn laps(&self, i: usize) -> u32 {
         self.race[i].laps
-    }
-}
-
-/// splitmix64 with Box-Muller: seedable and the same on every platform.
-#[derive(Clone, Debug)]
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn gauss(&mut self, mean: f64, sd: f64) -> f64 {
-        let u1 = self.next_f64().max(1e-300);
-        let u2 = self.next_f64();
-        mean + sd * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
     }
 }
