@@ -6,7 +6,17 @@ CARGO ?= cargo
 FUZZ_SECONDS ?= 60
 NO_STD_TARGET := thumbv7em-none-eabi
 
-.PHONY: help setup test check-no-std lint fuzz fuzz-smoke bench demo
+# libtorch for the trainer: tch 0.27 wants exactly torch 2.15.0, from PyPI
+# into a project-local virtualenv; torch-sys finds it through `python`
+# (LIBTORCH_USE_PYTORCH) and the trainer's build.rs bakes in the rpath.
+TORCH_VERSION := 2.15.0
+VENV := $(CURDIR)/.venv
+export VIRTUAL_ENV := $(VENV)
+export PATH := $(VENV)/bin:$(PATH)
+export LIBTORCH_USE_PYTORCH := 1
+TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
+
+.PHONY: help setup torch test check-no-std lint fuzz bench demo
 
 help:
 	@echo "make demo    sim serve + bot: 2 laps of the default track over SCR UDP"
@@ -14,9 +24,18 @@ help:
 	@echo "make bench   criterion benchmarks of the per-tick path"
 	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
 
+torch: $(TORCH_STAMP)
+
+$(TORCH_STAMP):
+	@command -v python3 >/dev/null || { apt-get update -qq && apt-get install -y -qq python3 python3-venv; }
+	test -x $(VENV)/bin/python || python3 -m venv $(VENV) || \
+	  { apt-get update -qq && apt-get install -y -qq python3-venv && python3 -m venv $(VENV); }
+	$(VENV)/bin/pip install -q --disable-pip-version-check torch==$(TORCH_VERSION)
+	touch $@
+
 # Toolchain pieces: the bare-metal target (the no_std proof), clippy, a C++
-# compiler for libFuzzer, and cargo-fuzz.
-setup:
+# compiler for libFuzzer, cargo-fuzz, and torch for the trainer.
+setup: torch
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
 	@rustup target list --installed | grep -qx $(NO_STD_TARGET) || rustup target add $(NO_STD_TARGET)
 	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy

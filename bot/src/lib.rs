@@ -346,6 +346,14 @@ impl Client {
         Ok(dropped)
     }
 
+    /// Sends one action to the server.
+    pub fn send_action(&mut self, action: &runtime::Action) -> Result<(), ClientError> {
+        let mut out = [0u8; 256];
+        let len = action.emit(&mut out).map_err(|e| io::Error::other(e.to_string()))?;
+        self.socket.send(&out[..len])?;
+        Ok(())
+    }
+
     /// The datagram [`Client::receive_newest`] kept.
     pub fn newest(&self) -> &[u8] {
         &self.newest

@@ -1,0 +1,99 @@
+//! DDPG (Lillicrap et al. 2015), the paper's actor-critic baseline, with
+//! DDPG-Keras-Torcs's settings (`AgentConfig::default`). That repository has
+//! two known bugs, both fixed here: its critic has 3 outputs (here 1), and
+//! its target networks start from the actions rather than from copies of
+//! the online networks (here `Mlp::copy`).
+//!
+//! Per update: critic on the TD target with target networks; actor along
+//! dQ/da of the critic itself (`-Q(s, pi(s))`); soft target updates.
+
+use export::{Algorithm, Network, Role};
+use tch::{Device, Tensor};
+
+use crate::{
+    agent::{self, Agent, AgentConfig, Losses},
+    nets::{Adam, Mlp},
+    replay::Batch,
+};
+
+/// The DDPG agent.
+#[derive(Debug)]
+pub struct Ddpg {
+    config: AgentConfig,
+    actor: Mlp,
+    actor_target: Mlp,
+    critic: Mlp,
+    critic_target: Mlp,
+    actor_opt: Adam,
+    critic_opt: Adam,
+}
+
+impl Ddpg {
+    /// Fresh networks.
+    pub fn new(config: AgentConfig, device: Device) -> Ddpg {
+        let actor = agent::actor(&config, device);
+        let critic = agent::critic(&config, device);
+        Ddpg {
+            actor_target: actor.copy(),
+            critic_target: critic.copy(),
+            actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
+            critic_opt: Adam::new(&critic.parameters(), config.lr_critic),
+            actor,
+            critic,
+            config,
+        }
+    }
+}
+
+impl Agent for Ddpg {
+    fn algorithm(&self) -> Algorithm {
+        Algorithm::Ddpg
+    }
+
+    fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    fn update(&mut self, batch: &Batch) -> Losses {
+        let c = &self.config;
+        let target = tch::no_grad(|| {
+            let next_a = self.actor_target.forward(&batch.next_obs);
+            let next_q = self.critic_target.forward(&agent::state_action(&batch.next_obs, &next_a));
+            agent::td_target(batch, c.gamma, &next_q)
+        });
+        let q = self.critic.forward(&agent::state_action(&batch.obs, &batch.action));
+        let critic_loss = q.mse_loss(&target, tch::Reduction::Mean);
+        self.critic_opt.minimize(&self.critic.parameters(), &critic_loss);
+
+        let a = self.actor.forward(&batch.obs);
+        let actor_loss = -self.critic.forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
+        self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+
+        self.actor.soft_update_into(&mut self.actor_target, c.tau);
+        self.critic.soft_update_into(&mut self.critic_target, c.tau);
+        Losses { critic: critic_loss.double_value(&[]), actor: actor_loss.double_value(&[]), ..Losses::default() }
+    }
+
+    fn export(&self) -> Vec<Network> {
+        vec![agent::policy_network(&self.actor), self.critic.to_export(Role::Q)]
+    }
+
+    fn named(&self) -> Vec<(String, Tensor)> {
+        let mut v = self.actor.named("actor");
+        v.extend(self.actor_target.named("actor_target"));
+        v.extend(self.critic.named("critic"));
+        v.extend(self.critic_target.named("critic_target"));
+        v.extend(self.actor_opt.named("actor_opt"));
+        v.extend(self.critic_opt.named("critic_opt"));
+        v
+    }
+
+    fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+        self.actor.load("actor", saved)?;
+        self.actor_target.load("actor_target", saved)?;
+        self.critic.load("critic", saved)?;
+        self.critic_target.load("critic_target", saved)?;
+        self.actor_opt.load("actor_opt", saved)?;
+        self.critic_opt.load("critic_opt", saved)
+    }
+}

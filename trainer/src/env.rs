@@ -1,0 +1,245 @@
+//! Environments with Gymnasium semantics over the SCR sensor stream: the
+//! embedded simulator in process (default) or any SCR server over UDP.
+//!
+//! Observation and action mapping come from `runtime` (ObsSpec v1,
+//! `Driver::complete` for gear, clutch and focus), so a policy trains on
+//! exactly what it will drive with. Reward and termination follow the design
+//! (after DDPG-Keras-Torcs):
+//!
+//! * reward = speedX cos(angle) - |speedX sin(angle)| - speedX |trackPos|
+//!   (speedX in km/h as sent);
+//! * terminated: off the track (|trackPos| > 1), facing backwards
+//!   (cos(angle) < 0), or no progress (< 5 km/h after 100 ticks);
+//! * truncated: the step limit.
+
+use std::{sync::Arc, time::Duration};
+
+use anyhow::{bail, Context, Result};
+use bot::{Client, ClientConfig};
+use runtime::{
+    obs::{self, ACTION_DIM, OBS_DIM},
+    scr::{Init, ServerMessage},
+    Action, Driver, DriverConfig, Sensors,
+};
+use sim::{session::SCR_FAN, Session, SessionConfig, Track};
+
+/// An observation.
+pub type Obs = [f32; OBS_DIM];
+
+/// What one step returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The next observation.
+    pub obs: Obs,
+    /// The reward of the step.
+    pub reward: f32,
+    /// The episode ended in a terminal state (no bootstrapping).
+    pub terminated: bool,
+    /// The episode was cut at the step limit (bootstrap from `obs`).
+    pub truncated: bool,
+    /// The raw sensors after the step.
+    pub sensors: Sensors,
+}
+
+/// An environment: the trainer sees only this.
+pub trait Env {
+    /// Starts an episode; returns its first observation.
+    fn reset(&mut self, seed: u64) -> Result<Obs>;
+    /// Applies steer, accel, brake for one 20 ms tick.
+    fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step>;
+    /// Laps completed in this episode.
+    fn laps(&self) -> u32;
+}
+
+/// The design's reward for one tick.
+pub fn reward(s: &Sensors) -> f32 {
+    let (cos, sin) = (s.angle.cos(), s.angle.sin());
+    s.speed_x * cos - (s.speed_x * sin).abs() - s.speed_x * s.track_pos.abs()
+}
+
+/// Episode bookkeeping shared by both environments.
+#[derive(Clone, Debug)]
+struct Episode {
+    ticks: u32,
+    max_ticks: u32,
+    laps: u32,
+    last_lap_clock: f32,
+}
+
+impl Episode {
+    fn new(max_ticks: u32) -> Episode {
+        Episode { ticks: 0, max_ticks, laps: 0, last_lap_clock: 0.0 }
+    }
+
+    /// Counts the tick; returns (terminated, truncated).
+    fn judge(&mut self, s: &Sensors) -> (bool, bool) {
+        self.ticks += 1;
+        if s.cur_lap_time < self.last_lap_clock - 1.0 {
+            self.laps += 1;
+        }
+        self.last_lap_clock = s.cur_lap_time;
+        let terminated = s.track_pos.abs() > 1.0 || s.angle.cos() < 0.0 || (self.ticks > 100 && s.speed_x < 5.0);
+        (terminated, !terminated && self.ticks >= self.max_ticks)
+    }
+}
+
+/// The embedded simulator, in process.
+pub struct SimEnv {
+    session: Session,
+    driver: Driver<'static>,
+    sensors: Sensors,
+    episode: Episode,
+}
+
+impl SimEnv {
+    /// An environment on a track, episodes cut at `max_ticks`.
+    pub fn new(track: Arc<Track>, max_ticks: u32) -> SimEnv {
+        let session = Session::new(SessionConfig::new(track));
+        SimEnv {
+            session,
+            driver: driver(),
+            sensors: Sensors::IDLE,
+            episode: Episode::new(max_ticks),
+        }
+    }
+}
+
+fn driver() -> Driver<'static> {
+    Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() })
+}
+
+impl Env for SimEnv {
+    fn reset(&mut self, seed: u64) -> Result<Obs> {
+        let mut s = self.session.reset(seed);
+        self.driver.reset();
+        // Wait out the prestart on the brakes: nothing to learn there.
+        while s.cur_lap_time < 0.0 {
+            let a = self.driver.complete(&s, [0.0, 0.0, 1.0]);
+            s = self.session.step(&a);
+        }
+        self.sensors = s;
+        self.episode = Episode::new(self.episode.max_ticks);
+        Ok(obs::encode(&s))
+    }
+
+    fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
+        let a = self.driver.complete(&self.sensors, action);
+        let s = self.session.step(&a);
+        self.sensors = s;
+        let (terminated, truncated) = self.episode.judge(&s);
+        Ok(Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s })
+    }
+
+    fn laps(&self) -> u32 {
+        self.episode.laps
+    }
+}
+
+/// Any SCR server over UDP (TORCS's SCR robot or `sim serve`), through the
+/// bot's client (it drains stale datagrams, so slow updates never leave the
+/// trainer answering old ticks). Episodes restart the race with `(meta 1)`.
+pub struct ScrEnv {
+    client: Client,
+    driver: Driver<'static>,
+    sensors: Sensors,
+    episode: Episode,
+    identified: bool,
+}
+
+impl ScrEnv {
+    /// Opens a socket to `host:port` (nothing is sent until `reset`).
+    pub fn connect(server: &str, max_ticks: u32) -> Result<ScrEnv> {
+        let addr = std::net::ToSocketAddrs::to_socket_addrs(server)
+            .with_context(|| format!("cannot resolve SCR server `{server}`"))?
+            .next()
+            .with_context(|| format!("`{server}` resolves to no address"))?;
+        let config = ClientConfig {
+            server: addr,
+            init: Init::scr(SCR_FAN),
+            max_ticks: None,
+            budget_us: u64::MAX,
+            strict: false,
+            connect_timeout: Some(Duration::from_secs(30)),
+            idle_timeout: Duration::from_secs(30),
+        };
+        Ok(ScrEnv {
+            client: Client::connect(config)?,
+            driver: driver(),
+            sensors: Sensors::IDLE,
+            episode: Episode::new(max_ticks),
+            identified: false,
+        })
+    }
+
+    /// The newest server message.
+    fn receive(&mut self) -> Result<ServerMessage> {
+        self.client.receive_newest()?;
+        Ok(ServerMessage::parse(self.client.newest()).unwrap_or(ServerMessage::Identified))
+    }
+
+    fn next_sensors(&mut self) -> Result<Sensors> {
+        loop {
+            match self.receive()? {
+                ServerMessage::Sensors(s) => return Ok(s),
+                ServerMessage::Restart => self.client.identify()?,
+                ServerMessage::Shutdown => bail!("the SCR server ended the race (***shutdown***)"),
+                ServerMessage::Identified => {}
+            }
+        }
+    }
+}
+
+impl Env for ScrEnv {
+    fn reset(&mut self, _seed: u64) -> Result<Obs> {
+        if self.identified {
+            // Ask for a restart; the server answers ***restart*** and waits
+            // for a new init.
+            let restart = Action { meta: 1, ..Action::default() };
+            self.client.send_action(&restart)?;
+            loop {
+                match self.receive()? {
+                    ServerMessage::Restart => break,
+                    ServerMessage::Shutdown => bail!("the SCR server ended the race (***shutdown***)"),
+                    _ => self.client.send_action(&restart)?,
+                }
+            }
+        }
+        self.client.identify()?;
+        self.identified = true;
+        self.driver.reset();
+        let mut s = self.next_sensors()?;
+        while s.cur_lap_time < 0.0 {
+            let a = self.driver.complete(&s, [0.0, 0.0, 1.0]);
+            self.client.send_action(&a)?;
+            s = self.next_sensors()?;
+        }
+        self.sensors = s;
+        self.episode = Episode::new(self.episode.max_ticks);
+        Ok(obs::encode(&s))
+    }
+
+    fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
+        let a = self.driver.complete(&self.sensors, action);
+        self.client.send_action(&a)?;
+        let s = self.next_sensors()?;
+        self.sensors = s;
+        let (terminated, truncated) = self.episode.judge(&s);
+        Ok(Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s })
+    }
+
+    fn laps(&self) -> u32 {
+        self.episode.laps
+    }
+}
+
+/// Parses `--env`: `sim` (default) or `scr:HOST:PORT`.
+pub fn open(spec: &str, track: Option<Arc<Track>>, max_ticks: u32) -> Result<Box<dyn Env>> {
+    if let Some(addr) = spec.strip_prefix("scr:") {
+        return Ok(Box::new(ScrEnv::connect(addr, max_ticks)?));
+    }
+    if spec != "sim" {
+        bail!("unknown --env `{spec}`: use `sim` or `scr:HOST:PORT`");
+    }
+    let track = track.context("the simulator needs a track")?;
+    Ok(Box::new(SimEnv::new(track, max_ticks)))
+}

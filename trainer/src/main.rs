@@ -1,0 +1,201 @@
+//! `trainer`: learn to drive with OPGD, DDPG or TD3; evaluate and export.
+
+use std::{path::PathBuf, process::ExitCode};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use tch::Device;
+use trainer::{
+    agent::AgentConfig,
+    eval::{evaluate, EvalResult},
+    noise::Noise,
+    train::{train, Algo, TrainConfig},
+};
+
+/// Learns to drive a TORCS car with Orthogonal Policy Gradient Descent
+/// (OPGD), or the DDPG and TD3 baselines, on the embedded simulator (default)
+/// or any SCR server, and exports the model file the bot drives with.
+#[derive(Parser, Debug)]
+#[command(version, about, long_about)]
+struct Cli {
+    /// CPU threads for libtorch (1 makes CPU runs bit-reproducible).
+    #[arg(long, global = true, default_value_t = 1)]
+    threads: i32,
+    /// Use the CPU even when CUDA is available.
+    #[arg(long, global = true)]
+    cpu: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Train one agent; writes metrics.csv, checkpoint.ot and policy.model into --out.
+    Train(TrainArgs),
+    /// Drive an exported model with the runtime on one or more tracks.
+    Eval(EvalArgs),
+    /// Write the model file of a run's last checkpoint.
+    Export {
+        /// The run folder (with checkpoint.ot).
+        #[arg(long)]
+        run: PathBuf,
+        /// Where to write the model file [default: RUN/policy.model].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct TrainArgs {
+    /// Algorithm.
+    #[arg(long, value_enum, default_value = "opgd")]
+    algo: Algo,
+    /// Track (bundled, torcs-data name, or XML path) for the simulator.
+    #[arg(long, default_value = "opgd-speedway")]
+    track: String,
+    /// Environment steps (20 ms ticks).
+    #[arg(long, default_value_t = 100_000)]
+    steps: u64,
+    /// Seed of networks, exploration and sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Run folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// `sim` (embedded simulator) or `scr:HOST:PORT` (TORCS's SCR robot, `sim serve`).
+    #[arg(long, default_value = "sim")]
+    env: String,
+    /// Continue from the run folder's checkpoint (exactly, on the simulator).
+    #[arg(long)]
+    resume: bool,
+    /// Episode step limit.
+    #[arg(long, default_value_t = 4000)]
+    max_episode_ticks: u32,
+    /// Steps before updates start.
+    #[arg(long, default_value_t = 1000)]
+    learning_starts: u64,
+    /// Checkpoint every N steps.
+    #[arg(long, default_value_t = 5000)]
+    checkpoint_every: u64,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 32)]
+    batch: usize,
+    /// Hidden layer widths, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "300,600")]
+    hidden: Vec<i64>,
+    /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5).
+    #[arg(long, default_value_t = 1e-5)]
+    noise_decay: f64,
+    /// OPGD: start f_grad from this model file's `grad` network.
+    #[arg(long)]
+    grad_net: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct EvalArgs {
+    /// The model file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Tracks, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "opgd-speedway")]
+    tracks: Vec<String>,
+    /// Laps per track.
+    #[arg(long, default_value_t = 2)]
+    laps: u32,
+    /// Give up after this many ticks per track.
+    #[arg(long, default_value_t = 20_000)]
+    max_ticks: u64,
+    /// Refinement steps K to compare (the file's default when omitted), comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    refine: Vec<u32>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("trainer: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn device(cpu: bool) -> Device {
+    if cpu {
+        Device::Cpu
+    } else {
+        Device::cuda_if_available()
+    }
+}
+
+fn run() -> Result<()> {
+    let cli = Cli::parse();
+    tch::set_num_threads(cli.threads.max(1));
+    match cli.command {
+        Command::Train(a) => {
+            let config = TrainConfig {
+                algo: a.algo,
+                track: a.track,
+                env: a.env,
+                steps: a.steps,
+                seed: a.seed,
+                max_episode_ticks: a.max_episode_ticks,
+                learning_starts: a.learning_starts,
+                checkpoint_every: a.checkpoint_every.max(1),
+                agent: AgentConfig { batch: a.batch, hidden: a.hidden, ..AgentConfig::default() },
+                noise: Noise { decay: a.noise_decay, ..Noise::default() },
+                grad_net: a.grad_net,
+            };
+            let dev = device(cli.cpu);
+            eprintln!("trainer: {:?} on {} ({}), {} steps, seed {}, device {:?}", config.algo, config.track, config.env, config.steps, config.seed, dev);
+            let outcome = train(&config, &a.out, a.resume, dev, a.quiet)?;
+            println!(
+                "trained {} episodes in {:.1} s; mean return of the last 10: {:.0}; model: {}",
+                outcome.episodes,
+                outcome.wall_s,
+                outcome.final_return,
+                outcome.model.display()
+            );
+            Ok(())
+        }
+        Command::Eval(a) => {
+            let bytes = std::fs::read(&a.model).with_context(|| format!("cannot read model {}", a.model.display()))?;
+            let ks: Vec<Option<u32>> = if a.refine.is_empty() { vec![None] } else { a.refine.iter().map(|k| Some(*k)).collect() };
+            let mut results: Vec<(Option<u32>, EvalResult)> = Vec::new();
+            for track in &a.tracks {
+                for k in &ks {
+                    results.push((*k, evaluate(&bytes, track, a.laps, a.max_ticks, *k)?));
+                }
+            }
+            if a.json {
+                let rows: Vec<serde_json::Value> = results
+                    .iter()
+                    .map(|(k, r)| serde_json::json!({"refine_steps": k, "result": r}))
+                    .collect();
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                println!("{:<16} {:>3} {:>5} {:>9} {:>7} {:>9}  lap times", "track", "K", "laps", "best lap", "damage", "off-track");
+                for (k, r) in &results {
+                    let laps: Vec<String> = r.lap_times.iter().map(|t| format!("{t:.3}")).collect();
+                    let k = k.map_or("file".into(), |k| k.to_string());
+                    let best = r.best_lap.map_or("-".into(), |b| format!("{b:.3}"));
+                    println!("{:<16} {:>3} {:>5} {:>9} {:>7.0} {:>9}  {}", r.track, k, r.laps, best, r.damage, r.off_track_ticks, laps.join(" "));
+                }
+            }
+            Ok(())
+        }
+        Command::Export { run, out } => {
+            let bytes = trainer::train::export_checkpoint(&run, device(cli.cpu))?;
+            let out = out.unwrap_or_else(|| run.join("policy.model"));
+            trainer::train::write_atomic(&out, &bytes)?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,226 @@
+//! The pieces every algorithm shares: dense MLPs on plain tch tensors (so
+//! their layout is the model file's: `W` is `outputs x inputs`), Adam whose
+//! moments can be checkpointed, soft target updates, export.
+
+use export::{Activation, Layer, LayerShape, Network, Role};
+use tch::{Device, Kind, Tensor};
+
+/// A dense MLP: `y = act(W x + b)` per layer.
+#[derive(Debug)]
+pub struct Mlp {
+    /// (W, b) per layer; W is `[out, in]`.
+    pub layers: Vec<(Tensor, Tensor)>,
+    /// Activation per layer.
+    pub activations: Vec<Activation>,
+}
+
+impl Mlp {
+    /// Widths input to output; hidden layers ReLU, the last `head`. Weights
+    /// uniform in +-1/sqrt(in) (torch's `Linear`), the last layer in
+    /// +-3e-3 (Lillicrap et al.: outputs start near zero).
+    pub fn new(widths: &[i64], head: Activation, device: Device) -> Mlp {
+        let n = widths.len() - 1;
+        let mut layers = Vec::new();
+        let mut activations = Vec::new();
+        for (i, w) in widths.windows(2).enumerate() {
+            let bound = if i + 1 == n { 3e-3 } else { 1.0 / (w[0] as f64).sqrt() };
+            let weight = (Tensor::rand([w[1], w[0]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
+            let bias = (Tensor::rand([w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
+            layers.push((weight.set_requires_grad(true), bias.set_requires_grad(true)));
+            activations.push(if i + 1 == n { head } else { Activation::Relu });
+        }
+        Mlp { layers, activations }
+    }
+
+    /// Forward on a batch `[B, in]`.
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let mut h = x.shallow_clone();
+        for ((w, b), act) in self.layers.iter().zip(&self.activations) {
+            h = h.matmul(&w.tr()) + b;
+            h = activate(&h, *act);
+        }
+        h
+    }
+
+    /// Every parameter, in order.
+    pub fn parameters(&self) -> Vec<&Tensor> {
+        self.layers.iter().flat_map(|(w, b)| [w, b]).collect()
+    }
+
+    /// A detached copy (a target network).
+    pub fn copy(&self) -> Mlp {
+        let layers = self
+            .layers
+            .iter()
+            .map(|(w, b)| (w.detach().copy().set_requires_grad(false), b.detach().copy().set_requires_grad(false)))
+            .collect();
+        Mlp { layers, activations: self.activations.clone() }
+    }
+
+    /// `target <- tau * self + (1 - tau) * target`.
+    pub fn soft_update_into(&self, target: &mut Mlp, tau: f64) {
+        tch::no_grad(|| {
+            for ((w, b), (tw, tb)) in self.layers.iter().zip(target.layers.iter_mut()) {
+                tw.copy_(&(w * tau + &*tw * (1.0 - tau)));
+                tb.copy_(&(b * tau + &*tb * (1.0 - tau)));
+            }
+        });
+    }
+
+    /// Named tensors for a checkpoint.
+    pub fn named(&self, prefix: &str) -> Vec<(String, Tensor)> {
+        self.layers
+            .iter()
+            .enumerate()
+            .flat_map(|(i, (w, b))| [(format!("{prefix}.{i}.w"), w.detach().copy()), (format!("{prefix}.{i}.b"), b.detach().copy())])
+            .collect()
+    }
+
+    /// Loads values saved by [`Mlp::named`].
+    pub fn load(&mut self, prefix: &str, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+        tch::no_grad(|| {
+            for (i, (w, b)) in self.layers.iter_mut().enumerate() {
+                w.copy_(find(saved, &format!("{prefix}.{i}.w"))?);
+                b.copy_(find(saved, &format!("{prefix}.{i}.b"))?);
+            }
+            Ok(())
+        })
+    }
+
+    /// As a model-file network.
+    pub fn to_export(&self, role: Role) -> Network {
+        let layers = self
+            .layers
+            .iter()
+            .zip(&self.activations)
+            .map(|((w, b), act)| {
+                let (out, inp) = w.size2().expect("2-D weight");
+                Layer {
+                    shape: LayerShape { inputs: inp as u32, outputs: out as u32, activation: *act },
+                    weights: to_vec(w),
+                    bias: to_vec(b),
+                }
+            })
+            .collect();
+        Network { role, layers }
+    }
+
+    /// Loads weights from a model-file network of the same shapes (a
+    /// pre-trained f^grad, `--grad-net`).
+    pub fn load_export(&mut self, net: &export::LoadedNetwork, buffer: &[f32]) -> anyhow::Result<()> {
+        let shapes = net.layers();
+        anyhow::ensure!(shapes.len() == self.layers.len(), "layer count differs");
+        let mut at = net.offset;
+        tch::no_grad(|| {
+            for ((w, b), shape) in self.layers.iter_mut().zip(shapes) {
+                let (out, inp) = (shape.outputs as i64, shape.inputs as i64);
+                anyhow::ensure!(w.size() == [out, inp], "layer shape differs: file {out}x{inp}, net {:?}", w.size());
+                let n = (out * inp) as usize;
+                w.copy_(&Tensor::from_slice(&buffer[at..at + n]).view([out, inp]).to_device(w.device()));
+                at += n;
+                b.copy_(&Tensor::from_slice(&buffer[at..at + out as usize]).to_device(b.device()));
+                at += out as usize;
+            }
+            Ok(())
+        })
+    }
+}
+
+fn to_vec(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(t.detach().to_device(Device::Cpu).flatten(0, -1)).expect("f32 tensor")
+}
+
+/// A saved tensor by name.
+pub fn find<'a>(saved: &'a [(String, Tensor)], name: &str) -> anyhow::Result<&'a Tensor> {
+    saved
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, t)| t)
+        .ok_or_else(|| anyhow::anyhow!("checkpoint has no tensor `{name}`"))
+}
+
+/// The model file's activations, in tch.
+pub fn activate(x: &Tensor, act: Activation) -> Tensor {
+    match act {
+        Activation::Identity => x.shallow_clone(),
+        Activation::Relu => x.relu(),
+        Activation::Tanh => x.tanh(),
+        Activation::Sigmoid => x.sigmoid(),
+        Activation::SteerPedals => {
+            let steer = x.narrow(1, 0, 1).tanh();
+            let pedals = x.narrow(1, 1, x.size()[1] - 1).sigmoid();
+            Tensor::cat(&[steer, pedals], 1)
+        }
+    }
+}
+
+/// Adam (Kingma and Ba), written out so its moments live in plain tensors
+/// and go into checkpoints: resuming continues the same trajectory.
+#[derive(Debug)]
+pub struct Adam {
+    /// Learning rate.
+    pub lr: f64,
+    m: Vec<Tensor>,
+    v: Vec<Tensor>,
+    /// Steps taken.
+    pub t: i64,
+}
+
+impl Adam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    /// Moments for these parameters, zeroed.
+    pub fn new(params: &[&Tensor], lr: f64) -> Adam {
+        let zeros = || params.iter().map(|p| p.zeros_like()).collect::<Vec<_>>();
+        Adam { lr, m: zeros(), v: zeros(), t: 0 }
+    }
+
+    /// Zeroes the gradients, runs `loss.backward()`, and steps.
+    pub fn minimize(&mut self, params: &[&Tensor], loss: &Tensor) {
+        for p in params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+        loss.backward();
+        self.t += 1;
+        let (c1, c2) = (1.0 - Self::BETA1.powi(self.t as i32), 1.0 - Self::BETA2.powi(self.t as i32));
+        tch::no_grad(|| {
+            for ((p, m), v) in params.iter().zip(&mut self.m).zip(&mut self.v) {
+                let g = p.grad();
+                if !g.defined() {
+                    continue;
+                }
+                m.copy_(&(&*m * Self::BETA1 + &g * (1.0 - Self::BETA1)));
+                v.copy_(&(&*v * Self::BETA2 + g.square() * (1.0 - Self::BETA2)));
+                let step = (&*m / c1) / ((&*v / c2).sqrt() + Self::EPS) * self.lr;
+                let mut p = p.shallow_clone();
+                p.copy_(&(&p - step));
+            }
+        });
+    }
+
+    /// Named tensors for a checkpoint.
+    pub fn named(&self, prefix: &str) -> Vec<(String, Tensor)> {
+        let mut out: Vec<(String, Tensor)> = Vec::new();
+        for (i, (m, v)) in self.m.iter().zip(&self.v).enumerate() {
+            out.push((format!("{prefix}.m{i}"), m.copy()));
+            out.push((format!("{prefix}.v{i}"), v.copy()));
+        }
+        out.push((format!("{prefix}.t"), Tensor::from_slice(&[self.t])));
+        out
+    }
+
+    /// Loads what [`Adam::named`] saved.
+    pub fn load(&mut self, prefix: &str, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+        for (i, (m, v)) in self.m.iter_mut().zip(&mut self.v).enumerate() {
+            m.copy_(find(saved, &format!("{prefix}.m{i}"))?);
+            v.copy_(find(saved, &format!("{prefix}.v{i}"))?);
+        }
+        self.t = find(saved, &format!("{prefix}.t"))?.int64_value(&[0]);
+        Ok(())
+    }
+}

@@ -1,0 +1,226 @@
+//! OPGD, Orthogonal Policy Gradient Descent (Luo, Tong, Liu 2018,
+//! arXiv 1811.06151), as shared/DESIGN.md reads its Algorithm 1.
+//!
+//! Networks: the policy `pi(s)`, the critic `f_Q(s, a)`, and the gradient
+//! network `f_grad(s, a)`: R^(S+A) -> R^A, an estimate of dQ/da.
+//!
+//! Per update, on a minibatch of states:
+//! * line 4, the QTable: f_Q at K = 2|A| + 1 actions per state, the policy's
+//!   mu = pi(s) and mu +- delta e_i along the action axes (clipped);
+//! * line 6, the critic: TD target with target networks, MSE;
+//! * f_grad is fitted (MSE) to the QTable's central differences
+//!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu);
+//! * line 7, the actor: theta_a += eta dpi/dtheta_a . f_grad(s, pi(s)),
+//!   with f_grad detached (the chain rule with dQ/da supplied by f_grad);
+//! * line 5, the orthogonality residual: mean |f_grad(s, mu)|, zero at a
+//!   stationary policy except where an action sits on its bound; logged as
+//!   OPGD's loss curve (the paper's Figure 2).
+
+use export::{Activation, Algorithm, Network, Role};
+use runtime::obs::{ACTION_DIM, OBS_DIM};
+use tch::{Device, Tensor};
+
+use crate::{
+    agent::{self, Agent, AgentConfig, Losses},
+    nets::{Adam, Mlp},
+    replay::Batch,
+};
+
+/// The OPGD agent.
+#[derive(Debug)]
+pub struct Opgd {
+    config: AgentConfig,
+    actor: Mlp,
+    actor_target: Mlp,
+    critic: Mlp,
+    critic_target: Mlp,
+    grad: Mlp,
+    actor_opt: Adam,
+    critic_opt: Adam,
+    grad_opt: Adam,
+}
+
+impl Opgd {
+    /// Fresh networks.
+    pub fn new(config: AgentConfig, device: Device) -> Opgd {
+        let actor = agent::actor(&config, device);
+        let critic = agent::critic(&config, device);
+        let grad = Mlp::new(
+            &agent::widths(OBS_DIM + ACTION_DIM, &config.hidden, ACTION_DIM),
+            Activation::Identity,
+            device,
+        );
+        Opgd {
+            actor_target: actor.copy(),
+            critic_target: critic.copy(),
+            actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
+            critic_opt: Adam::new(&critic.parameters(), config.lr_critic),
+            grad_opt: Adam::new(&grad.parameters(), config.lr_critic),
+            actor,
+            critic,
+            grad,
+            config,
+        }
+    }
+
+    /// Trains f_grad and the actor against a known `q([s, a])` instead of the
+    /// critic (the critic is left alone): what the paper's pre-training of
+    /// f_grad does, and how the tests check OPGD's machinery. Returns the
+    /// losses of the first and the last of `updates` updates.
+    pub fn train_on_known_q(&mut self, obs: &Tensor, q: impl Fn(&Tensor) -> Tensor, updates: usize) -> (Losses, Losses) {
+        let mut first = None;
+        let mut last = Losses::default();
+        for _ in 0..updates {
+            let mu = tch::no_grad(|| self.actor.forward(obs));
+            let g_target = tch::no_grad(|| {
+                let (actions, qv) = q_table(obs, &mu, self.config.opgd_delta, &q);
+                Opgd::central_differences(&actions, &qv)
+            });
+            let g = self.grad.forward(&agent::state_action(obs, &mu));
+            let grad_loss = g.mse_loss(&g_target, tch::Reduction::Mean);
+            self.grad_opt.minimize(&self.grad.parameters(), &grad_loss);
+            let residual = tch::no_grad(|| g_target.square().sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).sqrt().mean(tch::Kind::Float));
+            let a = self.actor.forward(obs);
+            let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, &a)));
+            let actor_loss = -(&a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
+            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+            last = Losses {
+                grad: grad_loss.double_value(&[]),
+                actor: actor_loss.double_value(&[]),
+                orth_residual: residual.double_value(&[]),
+                critic: 0.0,
+            };
+            first.get_or_insert(last);
+        }
+        (first.unwrap_or_default(), last)
+    }
+
+    /// f_grad, to start from a pre-trained one (`--grad-net`).
+    pub fn grad_mut(&mut self) -> &mut Mlp {
+        &mut self.grad
+    }
+
+    /// Line 4 with this agent's critic.
+    pub fn q_table(&self, obs: &Tensor, mu: &Tensor) -> (Tensor, Tensor) {
+        q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.forward(sa))
+    }
+}
+
+/// Line 4: the QTable of any `q([s, a]) -> [N, 1]`. Returns the probe
+/// actions `[B, K, A]` and their values `[B, K]`, K = 2|A| + 1 (index 0 is
+/// mu, then +e_0, -e_0, +e_1, ...).
+pub fn q_table(obs: &Tensor, mu: &Tensor, delta: f64, q: impl Fn(&Tensor) -> Tensor) -> (Tensor, Tensor) {
+    {
+        let b = obs.size()[0];
+        let a = ACTION_DIM as i64;
+        let eye = Tensor::eye(a, (tch::Kind::Float, obs.device())) * delta;
+        let mut probes = vec![mu.shallow_clone()];
+        for i in 0..a {
+            let e = eye.get(i).unsqueeze(0);
+            probes.push(agent::clamp_actions(&(mu + &e)));
+            probes.push(agent::clamp_actions(&(mu - &e)));
+        }
+        let k = probes.len() as i64;
+        let actions = Tensor::stack(&probes, 1); // [B, K, A]
+        let states = obs.unsqueeze(1).expand([b, k, OBS_DIM as i64], false);
+        let q = q(&agent::state_action(&states.reshape([b * k, -1]), &actions.reshape([b * k, a]))).view([b, k]);
+        (actions, q)
+    }
+}
+
+impl Opgd {
+    /// The QTable's central differences along each axis: `[B, A]`.
+    pub fn central_differences(actions: &Tensor, q: &Tensor) -> Tensor {
+        let cols: Vec<Tensor> = (0..ACTION_DIM as i64)
+            .map(|i| {
+                let (plus, minus) = (1 + 2 * i, 2 + 2 * i);
+                let dq = q.select(1, plus) - q.select(1, minus);
+                let da = actions.select(1, plus).select(1, i) - actions.select(1, minus).select(1, i);
+                // A probe squeezed flat against a bound has no difference.
+                dq / da.clamp_min(1e-6)
+            })
+            .collect();
+        Tensor::stack(&cols, 1)
+    }
+}
+
+impl Agent for Opgd {
+    fn algorithm(&self) -> Algorithm {
+        Algorithm::Opgd
+    }
+
+    fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    fn update(&mut self, batch: &Batch) -> Losses {
+        let c = &self.config;
+        // Line 6: the critic.
+        let target = tch::no_grad(|| {
+            let next_a = self.actor_target.forward(&batch.next_obs);
+            let next_q = self.critic_target.forward(&agent::state_action(&batch.next_obs, &next_a));
+            agent::td_target(batch, c.gamma, &next_q)
+        });
+        let q = self.critic.forward(&agent::state_action(&batch.obs, &batch.action));
+        let critic_loss = q.mse_loss(&target, tch::Reduction::Mean);
+        self.critic_opt.minimize(&self.critic.parameters(), &critic_loss);
+
+        // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
+        let mu = tch::no_grad(|| self.actor.forward(&batch.obs));
+        let g_target = tch::no_grad(|| {
+            let (actions, q) = self.q_table(&batch.obs, &mu);
+            Opgd::central_differences(&actions, &q)
+        });
+        let g = self.grad.forward(&agent::state_action(&batch.obs, &mu));
+        let grad_loss = g.mse_loss(&g_target, tch::Reduction::Mean);
+        self.grad_opt.minimize(&self.grad.parameters(), &grad_loss);
+
+        // Line 5: the orthogonality residual.
+        let residual = tch::no_grad(|| {
+            let g = self.grad.forward(&agent::state_action(&batch.obs, &mu));
+            g.square().sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).sqrt().mean(tch::Kind::Float)
+        });
+
+        // Line 7: the actor climbs along f_grad (detached).
+        let a = self.actor.forward(&batch.obs);
+        let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(&batch.obs, &a)));
+        let actor_loss = -(&a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
+        self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+
+        self.actor.soft_update_into(&mut self.actor_target, c.tau);
+        self.critic.soft_update_into(&mut self.critic_target, c.tau);
+        Losses {
+            critic: critic_loss.double_value(&[]),
+            actor: actor_loss.double_value(&[]),
+            grad: grad_loss.double_value(&[]),
+            orth_residual: residual.double_value(&[]),
+        }
+    }
+
+    fn export(&self) -> Vec<Network> {
+        vec![agent::policy_network(&self.actor), self.critic.to_export(Role::Q), self.grad.to_export(Role::Grad)]
+    }
+
+    fn named(&self) -> Vec<(String, Tensor)> {
+        let mut v = self.actor.named("actor");
+        v.extend(self.actor_target.named("actor_target"));
+        v.extend(self.critic.named("critic"));
+        v.extend(self.critic_target.named("critic_target"));
+        v.extend(self.grad.named("grad"));
+        v.extend(self.actor_opt.named("actor_opt"));
+        v.extend(self.critic_opt.named("critic_opt"));
+        v.extend(self.grad_opt.named("grad_opt"));
+        v
+    }
+
+    fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+        self.actor.load("actor", saved)?;
+        self.actor_target.load("actor_target", saved)?;
+        self.critic.load("critic", saved)?;
+        self.critic_target.load("critic_target", saved)?;
+        self.grad.load("grad", saved)?;
+        self.actor_opt.load("actor_opt", saved)?;
+        self.critic_opt.load("critic_opt", saved)?;
+        self.grad_opt.load("grad_opt", saved)
+    }
+}

@@ -1,0 +1,126 @@
+//! The replay buffer: a fixed-capacity ring of transitions, sampled
+//! uniformly with the trainer's seeded generator (so runs repeat and resume
+//! exactly), and saved whole in checkpoints.
+
+use runtime::obs::{ACTION_DIM, OBS_DIM};
+use sim::rng::Rng;
+use tch::{Device, Tensor};
+
+/// A sampled minibatch, as tensors.
+#[derive(Debug)]
+pub struct Batch {
+    /// `[B, 29]`.
+    pub obs: Tensor,
+    /// `[B, 3]`.
+    pub action: Tensor,
+    /// `[B, 1]`, already scaled.
+    pub reward: Tensor,
+    /// `[B, 29]`.
+    pub next_obs: Tensor,
+    /// `[B, 1]`: 1 where the episode terminated (truncation bootstraps).
+    pub terminated: Tensor,
+}
+
+/// Transitions in flat `f32` arrays.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    capacity: usize,
+    len: usize,
+    next: usize,
+    obs: Vec<f32>,
+    action: Vec<f32>,
+    reward: Vec<f32>,
+    next_obs: Vec<f32>,
+    terminated: Vec<f32>,
+}
+
+impl Replay {
+    /// An empty buffer.
+    pub fn new(capacity: usize) -> Replay {
+        Replay {
+            capacity,
+            len: 0,
+            next: 0,
+            obs: vec![0.0; capacity * OBS_DIM],
+            action: vec![0.0; capacity * ACTION_DIM],
+            reward: vec![0.0; capacity],
+            next_obs: vec![0.0; capacity * OBS_DIM],
+            terminated: vec![0.0; capacity],
+        }
+    }
+
+    /// Transitions held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Stores one transition, overwriting the oldest when full.
+    pub fn push(&mut self, obs: &[f32; OBS_DIM], action: &[f32; ACTION_DIM], reward: f32, next: &[f32; OBS_DIM], terminated: bool) {
+        let i = self.next;
+        self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(obs);
+        self.action[i * ACTION_DIM..(i + 1) * ACTION_DIM].copy_from_slice(action);
+        self.reward[i] = reward;
+        self.next_obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(next);
+        self.terminated[i] = if terminated { 1.0 } else { 0.0 };
+        self.next = (self.next + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// A uniform minibatch (with replacement).
+    pub fn sample(&self, batch: usize, rng: &mut Rng, reward_scale: f32, device: Device) -> Batch {
+        let idx: Vec<usize> = (0..batch).map(|_| rng.below(self.len)).collect();
+        let gather = |src: &[f32], width: usize| {
+            let mut out = Vec::with_capacity(batch * width);
+            for &i in &idx {
+                out.extend_from_slice(&src[i * width..(i + 1) * width]);
+            }
+            Tensor::from_slice(&out).view([batch as i64, width as i64]).to_device(device)
+        };
+        let reward: Vec<f32> = idx.iter().map(|&i| self.reward[i] * reward_scale).collect();
+        Batch {
+            obs: gather(&self.obs, OBS_DIM),
+            action: gather(&self.action, ACTION_DIM),
+            reward: Tensor::from_slice(&reward).view([batch as i64, 1]).to_device(device),
+            next_obs: gather(&self.next_obs, OBS_DIM),
+            terminated: gather(&self.terminated, 1),
+        }
+    }
+
+    /// Named tensors for a checkpoint.
+    pub fn named(&self) -> Vec<(String, Tensor)> {
+        vec![
+            ("replay.obs".into(), Tensor::from_slice(&self.obs)),
+            ("replay.action".into(), Tensor::from_slice(&self.action)),
+            ("replay.reward".into(), Tensor::from_slice(&self.reward)),
+            ("replay.next_obs".into(), Tensor::from_slice(&self.next_obs)),
+            ("replay.terminated".into(), Tensor::from_slice(&self.terminated)),
+            ("replay.meta".into(), Tensor::from_slice(&[self.capacity as i64, self.len as i64, self.next as i64])),
+        ]
+    }
+
+    /// Restores what [`Replay::named`] saved.
+    pub fn load(saved: &[(String, Tensor)]) -> anyhow::Result<Replay> {
+        let vec = |name: &str| -> anyhow::Result<Vec<f32>> {
+            Ok(Vec::<f32>::try_from(crate::nets::find(saved, name)?.shallow_clone())?)
+        };
+        let meta = Vec::<i64>::try_from(crate::nets::find(saved, "replay.meta")?.shallow_clone())?;
+        anyhow::ensure!(meta.len() == 3, "bad replay metadata");
+        let r = Replay {
+            capacity: meta[0] as usize,
+            len: meta[1] as usize,
+            next: meta[2] as usize,
+            obs: vec("replay.obs")?,
+            action: vec("replay.action")?,
+            reward: vec("replay.reward")?,
+            next_obs: vec("replay.next_obs")?,
+            terminated: vec("replay.terminated")?,
+        };
+        anyhow::ensure!(r.obs.len() == r.capacity * OBS_DIM && r.len <= r.capacity, "replay buffer sizes disagree");
+        Ok(r)
+    }
+}

@@ -1,0 +1,334 @@
+//! The training loop, shared by every algorithm: act with exploration noise,
+//! store the transition, update on a minibatch, log each episode to
+//! `metrics.csv`, checkpoint atomically, export the model file at the end.
+//!
+//! Resuming is exact on the simulator: a checkpoint holds every network,
+//! optimizer moment, the replay buffer and the generator's state, plus the
+//! current episode's seed and actions; resuming resets that episode and
+//! replays its actions (the simulator is deterministic), so the run goes on
+//! bit for bit as if it had never stopped.
+
+use std::{
+    fs,
+    io::Write,
+    path::{Path, PathBuf},
+    sync::Arc,
+    time::Instant,
+};
+
+use anyhow::{bail, Context, Result};
+use export::{Header, ModelFile, Provenance, Refinement};
+use indicatif::{ProgressBar, ProgressStyle};
+use runtime::obs::{ACTION_DIM, OBS_SPEC_VERSION};
+use serde::{Deserialize, Serialize};
+use sim::{rng::Rng, Track};
+use tch::{Device, Kind, Tensor};
+
+use crate::{
+    agent::{Agent, AgentConfig, Losses},
+    ddpg::Ddpg,
+    env::{self, Env},
+    noise::Noise,
+    opgd::Opgd,
+    replay::Replay,
+    td3::Td3,
+};
+
+/// The columns of `metrics.csv`, one row per episode (stable names: runs
+/// compare across algorithms and versions).
+pub const METRICS_HEADER: &str =
+    "step,episode,return,critic_loss,actor_loss,orth_residual,grad_loss,length,distance,laps,lap_time";
+
+/// Which algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum Algo {
+    /// Orthogonal Policy Gradient Descent.
+    Opgd,
+    /// DDPG (the paper's baseline).
+    Ddpg,
+    /// TD3.
+    Td3,
+}
+
+/// A training run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Algorithm.
+    pub algo: Algo,
+    /// Track name or path (the simulator's).
+    pub track: String,
+    /// `sim` or `scr:HOST:PORT`.
+    pub env: String,
+    /// Environment steps.
+    pub steps: u64,
+    /// Seed of everything.
+    pub seed: u64,
+    /// Episode step limit (truncation).
+    pub max_episode_ticks: u32,
+    /// Steps before updates start (the buffer fills first).
+    pub learning_starts: u64,
+    /// Checkpoint every this many steps.
+    pub checkpoint_every: u64,
+    /// Agent hyperparameters.
+    pub agent: AgentConfig,
+    /// Exploration noise.
+    pub noise: Noise,
+    /// f^grad to start from (OPGD).
+    pub grad_net: Option<PathBuf>,
+}
+
+/// What a run ends with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainOutcome {
+    /// Episodes finished.
+    pub episodes: u64,
+    /// The exported model file.
+    pub model: PathBuf,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Mean return of the last 10 episodes.
+    pub final_return: f64,
+}
+
+/// Scalar state of a run, stored in checkpoints next to the tensors.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Progress {
+    step: u64,
+    episode: u64,
+    episode_seed: u64,
+    episode_actions: Vec<[f32; ACTION_DIM]>,
+    episode_return: f64,
+    episode_losses: [f64; 4],
+    episode_updates: u64,
+    rng: u64,
+    metrics_rows: u64,
+    wall_s: f64,
+    recent_returns: Vec<f64>,
+}
+
+/// Builds the agent a config asks for.
+pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>> {
+    Ok(match config.algo {
+        Algo::Opgd => {
+            let mut a = Opgd::new(config.agent.clone(), device);
+            if let Some(path) = &config.grad_net {
+                let bytes = fs::read(path).with_context(|| format!("cannot read --grad-net {}", path.display()))?;
+                let mut buf = vec![0.0; export::weights_needed(&bytes).with_context(|| format!("bad model file {}", path.display()))?];
+                let m = export::load(&bytes, &mut buf)?;
+                let net = m.network(export::Role::Grad).with_context(|| format!("{} has no `grad` network", path.display()))?;
+                a.grad_mut().load_export(net, &buf).context("--grad-net does not fit this f_grad")?;
+            }
+            Box::new(a)
+        }
+        Algo::Ddpg => Box::new(Ddpg::new(config.agent.clone(), device)),
+        Algo::Td3 => Box::new(Td3::new(config.agent.clone(), device)),
+    })
+}
+
+/// Opens the environment of a config.
+pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
+    let track = if config.env == "sim" {
+        Some(Arc::new(Track::load(&config.track).with_context(|| format!("cannot load track `{}`", config.track))?))
+    } else {
+        None
+    };
+    env::open(&config.env, track, config.max_episode_ticks)
+}
+
+/// The model file of an agent.
+pub fn model_file(agent: &dyn Agent, config: &TrainConfig, steps: u64, git: &str) -> Result<Vec<u8>> {
+    let header = Header {
+        obs_spec_version: OBS_SPEC_VERSION,
+        algorithm: agent.algorithm(),
+        provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git },
+        refinement: Refinement { steps: 0, alpha: 0.05 },
+    };
+    Ok(export::encode(&ModelFile { header, networks: agent.export() })?)
+}
+
+/// `git describe` of the working tree, or `unknown`.
+pub fn git_revision() -> String {
+    std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Writes bytes to `path` atomically (temporary file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    fs::rename(&tmp, path).with_context(|| format!("cannot move {} into place", path.display()))?;
+    Ok(())
+}
+
+const CHECKPOINT: &str = "checkpoint.ot";
+
+fn save_checkpoint(out: &Path, agent: &dyn Agent, replay: &Replay, progress: &Progress, config: &TrainConfig) -> Result<()> {
+    let mut named = agent.named();
+    named.extend(replay.named());
+    let meta = serde_json::to_vec(&(progress, config))?;
+    named.push(("meta.json".into(), Tensor::from_slice(&meta)));
+    let tmp = out.join("checkpoint.ot.tmp");
+    let refs: Vec<(&str, &Tensor)> = named.iter().map(|(n, t)| (n.as_str(), t)).collect();
+    Tensor::save_multi(&refs, &tmp).context("cannot write the checkpoint")?;
+    fs::File::open(&tmp)?.sync_all()?;
+    fs::rename(&tmp, out.join(CHECKPOINT))?;
+    Ok(())
+}
+
+/// A checkpoint's tensors, run state and config.
+type Checkpoint = (Vec<(String, Tensor)>, Progress, TrainConfig);
+
+fn load_checkpoint(out: &Path, device: Device) -> Result<Checkpoint> {
+    let path = out.join(CHECKPOINT);
+    let named = Tensor::load_multi_with_device(&path, device)
+        .with_context(|| format!("cannot read checkpoint {} (corrupted or from another version?)", path.display()))?;
+    let meta = crate::nets::find(&named, "meta.json").with_context(|| format!("{} is not a trainer checkpoint", path.display()))?;
+    let bytes = Vec::<u8>::try_from(meta.to_device(Device::Cpu).to_kind(Kind::Uint8))?;
+    let (progress, config): (Progress, TrainConfig) =
+        serde_json::from_slice(&bytes).with_context(|| format!("{}: corrupted checkpoint metadata", path.display()))?;
+    Ok((named, progress, config))
+}
+
+/// Keeps the first `rows` data rows of `metrics.csv` (what the checkpoint had).
+fn truncate_metrics(path: &Path, rows: u64) -> Result<()> {
+    let text = fs::read_to_string(path).unwrap_or_default();
+    let mut kept: Vec<&str> = text.lines().take(rows as usize + 1).collect();
+    if kept.is_empty() {
+        kept.push(METRICS_HEADER);
+    }
+    write_atomic(path, (kept.join("\n") + "\n").as_bytes())
+}
+
+/// Runs (or resumes) a training run into `out`.
+pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, quiet: bool) -> Result<TrainOutcome> {
+    fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let metrics_path = out.join("metrics.csv");
+    tch::manual_seed(config.seed as i64);
+    let mut agent = make_agent(config, device)?;
+    let mut replay = Replay::new(config.agent.buffer);
+    let mut progress = Progress { rng: config.seed ^ 0xA11CE, episode_seed: config.seed, ..Progress::default() };
+    if resume && out.join(CHECKPOINT).exists() {
+        let (named, saved, saved_config) = load_checkpoint(out, device)?;
+        if saved_config.algo != config.algo || saved_config.track != config.track || saved_config.seed != config.seed {
+            bail!("{} was written by another run (algo, track or seed differ); use a new --out", out.display());
+        }
+        agent.load(&named)?;
+        replay = Replay::load(&named)?;
+        progress = saved;
+        truncate_metrics(&metrics_path, progress.metrics_rows)?;
+    } else {
+        write_atomic(&metrics_path, format!("{METRICS_HEADER}\n").as_bytes())?;
+        write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
+    }
+
+    let mut env = make_env(config)?;
+    let mut rng = Rng::from_state(progress.rng);
+    let mut obs = env.reset(progress.episode_seed)?;
+    // Replay the interrupted episode's actions to restore the simulator.
+    for a in progress.episode_actions.clone() {
+        obs = env.step(a)?.obs;
+    }
+
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(config.steps) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {per_sec}  eta {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(progress.step);
+    let started = Instant::now();
+    let wall_before = progress.wall_s;
+    let mut metrics = fs::OpenOptions::new().append(true).open(&metrics_path)?;
+    while progress.step < config.steps {
+        let a = config.noise.apply(agent.act(&obs, device), progress.step, &mut rng);
+        let step = env.step(a)?;
+        replay.push(&obs, &a, step.reward, &step.obs, step.terminated);
+        progress.episode_actions.push(a);
+        progress.episode_return += step.reward as f64;
+        obs = step.obs;
+        if replay.len() >= config.agent.batch && progress.step >= config.learning_starts {
+            let batch = replay.sample(config.agent.batch, &mut rng, config.agent.reward_scale, device);
+            let Losses { critic, actor, grad, orth_residual } = agent.update(&batch);
+            for (acc, v) in progress.episode_losses.iter_mut().zip([critic, actor, orth_residual, grad]) {
+                *acc += v;
+            }
+            progress.episode_updates += 1;
+        }
+        progress.step += 1;
+        if step.terminated || step.truncated {
+            let s = step.sensors;
+            let n = progress.episode_updates.max(1) as f64;
+            let [critic, actor, orth, grad] = progress.episode_losses.map(|v| v / n);
+            let lap_time = if env.laps() > 0 { format!("{:.3}", s.last_lap_time) } else { String::new() };
+            writeln!(
+                metrics,
+                "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.1},{},{}",
+                progress.step,
+                progress.episode,
+                progress.episode_return,
+                critic,
+                actor,
+                orth,
+                grad,
+                progress.episode_actions.len(),
+                s.dist_raced,
+                env.laps(),
+                lap_time
+            )?;
+            progress.metrics_rows += 1;
+            progress.recent_returns.push(progress.episode_return);
+            if progress.recent_returns.len() > 10 {
+                progress.recent_returns.remove(0);
+            }
+            bar.set_message(format!(
+                "ep {} return {:.0} laps {} dist {:.0} m",
+                progress.episode,
+                progress.episode_return,
+                env.laps(),
+                s.dist_raced
+            ));
+            progress.episode += 1;
+            progress.episode_seed = config.seed.wrapping_add(progress.episode);
+            progress.episode_actions.clear();
+            progress.episode_return = 0.0;
+            progress.episode_losses = [0.0; 4];
+            progress.episode_updates = 0;
+            obs = env.reset(progress.episode_seed)?;
+        }
+        bar.set_position(progress.step);
+        if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
+            metrics.flush()?;
+            progress.rng = rng.state();
+            progress.wall_s = wall_before + started.elapsed().as_secs_f64();
+            save_checkpoint(out, agent.as_ref(), &replay, &progress, config)?;
+        }
+    }
+    bar.finish_and_clear();
+    let model = out.join("policy.model");
+    let git = git_revision();
+    write_atomic(&model, &model_file(agent.as_ref(), config, progress.step, &git)?)?;
+    let recent = &progress.recent_returns;
+    let final_return = if recent.is_empty() { 0.0 } else { recent.iter().sum::<f64>() / recent.len() as f64 };
+    Ok(TrainOutcome {
+        episodes: progress.episode,
+        model,
+        wall_s: wall_before + started.elapsed().as_secs_f64(),
+        final_return,
+    })
+}
+
+/// The model file of a run folder's checkpoint (`trainer export`).
+pub fn export_checkpoint(out: &Path, device: Device) -> Result<Vec<u8>> {
+    let (named, progress, config) = load_checkpoint(out, device)?;
+    let mut agent = make_agent(&TrainConfig { grad_net: None, ..config.clone() }, device)?;
+    agent.load(&named)?;
+    model_file(agent.as_ref(), &config, progress.step, &git_revision())
+}

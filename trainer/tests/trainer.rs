@@ -1,0 +1,169 @@
+//! The trainer's contracts: the runtime drives exactly what tch learned,
+//! OPGD's pieces do what the paper says, runs repeat and resume bit for bit,
+//! and every algorithm exports a model the runtime loads.
+
+use std::path::{Path, PathBuf};
+
+use runtime::{
+    obs::{self, OBS_DIM},
+    policy::{Backend, Scratch},
+    Model,
+};
+use tch::{Device, Kind, Tensor};
+use trainer::{
+    agent::{Agent, AgentConfig},
+    noise::Noise,
+    opgd::{q_table, Opgd},
+    train::{train, Algo, TrainConfig},
+};
+
+fn run_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("trainer-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn small(algo: Algo, steps: u64) -> TrainConfig {
+    TrainConfig {
+        algo,
+        track: "opgd-oval".into(),
+        env: "sim".into(),
+        steps,
+        seed: 7,
+        max_episode_ticks: 400,
+        learning_starts: 100,
+        checkpoint_every: 500,
+        agent: AgentConfig { hidden: vec![32, 32], batch: 16, buffer: 5000, ..AgentConfig::default() },
+        noise: Noise::default(),
+        grad_net: None,
+    }
+}
+
+fn read(p: &Path) -> Vec<u8> {
+    std::fs::read(p).unwrap()
+}
+
+#[test]
+fn runtime_forward_equals_tch_on_recorded_observations() {
+    tch::manual_seed(3);
+    let agent = Opgd::new(AgentConfig::default(), Device::Cpu);
+    let config = small(Algo::Opgd, 0);
+    let bytes = trainer::train::model_file(&agent, &config, 0, "test").unwrap();
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    let observations: Vec<[f32; OBS_DIM]> = tests::torcs_trace("g-track-1.scr-trace.gz")
+        .iter()
+        .filter_map(|l| l.strip_prefix("S "))
+        .filter_map(|b| runtime::scr::parse_sensors(b.as_bytes()).ok())
+        .step_by(7)
+        .take(1000)
+        .map(|s| obs::encode(&s))
+        .collect();
+    assert_eq!(observations.len(), 1000);
+    let flat: Vec<f32> = observations.iter().flatten().copied().collect();
+    let torch = agent.actor().forward(&Tensor::from_slice(&flat).view([1000, OBS_DIM as i64]));
+    let torch = Vec::<f32>::try_from(torch.flatten(0, -1)).unwrap();
+    let mut worst = 0.0f32;
+    for &backend in Backend::ALL {
+        let m = model.with_backend(backend);
+        let mut scratch = Scratch::default();
+        for (i, o) in observations.iter().enumerate() {
+            let mut out = [0.0; 3];
+            m.policy().forward_with(backend, o, &mut out, &mut scratch).unwrap();
+            for k in 0..3 {
+                worst = worst.max((out[k] - torch[i * 3 + k]).abs());
+            }
+        }
+    }
+    assert!(worst <= 1e-5, "runtime vs tch: {worst}");
+}
+
+/// Q(s, a) = -|a - a*|^2 with a* = (0.3, 0.6, 0.2): dQ/da = -2 (a - a*).
+fn quadratic_q(sa: &Tensor) -> Tensor {
+    let a = sa.narrow(1, OBS_DIM as i64, 3);
+    let best = Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3]);
+    -(a - best).square().sum_dim_intlist([1i64].as_slice(), true, Kind::Float)
+}
+
+#[test]
+fn q_table_central_differences_are_the_analytic_gradient() {
+    let obs = Tensor::zeros([4, OBS_DIM as i64], (Kind::Float, Device::Cpu));
+    let mu = Tensor::from_slice(&[0.0f32, 0.5, 0.1, -0.5, 0.2, 0.8, 0.3, 0.6, 0.2, 0.9, 0.1, 0.5]).view([4, 3]);
+    let (actions, q) = q_table(&obs, &mu, 0.05, quadratic_q);
+    assert_eq!(q.size(), [4, 7], "K = 2|A| + 1 probes");
+    let g = Opgd::central_differences(&actions, &q);
+    let analytic = (&mu - Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3])) * -2.0;
+    let err = (g - analytic).abs().max().double_value(&[]);
+    assert!(err < 1e-4, "central differences of a quadratic are exact: {err}");
+}
+
+#[test]
+fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
+    tch::manual_seed(5);
+    let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, ..AgentConfig::default() };
+    let mut agent = Opgd::new(config, Device::Cpu);
+    let obs = Tensor::zeros([64, OBS_DIM as i64], (Kind::Float, Device::Cpu));
+    let best = Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3]);
+    let distance = |agent: &Opgd| {
+        let a = tch::no_grad(|| agent.actor().forward(&obs));
+        (a - &best).square().sum(Kind::Float).sqrt().double_value(&[])
+    };
+    let before = distance(&agent);
+    let (first, last) = agent.train_on_known_q(&obs, quadratic_q, 600);
+    let after = distance(&agent);
+    assert!(last.grad < first.grad * 0.2, "f_grad fits the QTable: {} -> {}", first.grad, last.grad);
+    assert!(after < before * 0.5, "the actor moves toward the optimum: {before} -> {after}");
+    assert!(last.orth_residual < first.orth_residual * 0.5, "residual falls: {} -> {}", first.orth_residual, last.orth_residual);
+}
+
+#[test]
+fn same_seed_same_metrics() {
+    tch::set_num_threads(1);
+    let (a, b) = (run_dir("det-a"), run_dir("det-b"));
+    for dir in [&a, &b] {
+        train(&small(Algo::Opgd, 1200), dir, false, Device::Cpu, true).unwrap();
+    }
+    let metrics = read(&a.join("metrics.csv"));
+    assert!(String::from_utf8_lossy(&metrics).lines().count() > 2, "episodes were logged");
+    assert_eq!(metrics, read(&b.join("metrics.csv")));
+    assert_eq!(read(&a.join("policy.model")), read(&b.join("policy.model")));
+}
+
+#[test]
+fn resume_continues_exactly() {
+    tch::set_num_threads(1);
+    let (whole, split) = (run_dir("whole"), run_dir("split"));
+    train(&small(Algo::Td3, 2000), &whole, false, Device::Cpu, true).unwrap();
+    // Stop after 1000 steps (a checkpoint lands mid-episode), then resume.
+    train(&small(Algo::Td3, 1000), &split, false, Device::Cpu, true).unwrap();
+    train(&small(Algo::Td3, 2000), &split, true, Device::Cpu, true).unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&read(&whole.join("metrics.csv"))),
+        String::from_utf8_lossy(&read(&split.join("metrics.csv")))
+    );
+    // Provenance differs only in nothing: same steps, same weights.
+    assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
+}
+
+#[test]
+fn every_algorithm_exports_a_model_the_runtime_drives() {
+    for algo in [Algo::Opgd, Algo::Ddpg, Algo::Td3] {
+        let dir = run_dir(&format!("e2e-{algo:?}"));
+        let outcome = train(&small(algo, 600), &dir, false, Device::Cpu, true).unwrap();
+        let bytes = read(&outcome.model);
+        let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+        let model = Model::load(&bytes, &mut weights).unwrap();
+        assert_eq!(model.grad().is_some(), algo == Algo::Opgd, "{algo:?}");
+        let r = trainer::eval::evaluate(&bytes, "opgd-oval", 1, 200, None).unwrap();
+        assert_eq!(r.ticks, 200, "{algo:?} drives");
+    }
+}
+
+#[test]
+fn corrupted_checkpoint_is_a_clear_error() {
+    let dir = run_dir("corrupt");
+    train(&small(Algo::Ddpg, 500), &dir, false, Device::Cpu, true).unwrap();
+    std::fs::write(dir.join("checkpoint.ot"), b"not a checkpoint").unwrap();
+    let e = train(&small(Algo::Ddpg, 800), &dir, true, Device::Cpu, true).unwrap_err();
+    assert!(format!("{e:#}").contains("cannot read checkpoint"), "{e:#}");
+}
