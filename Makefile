@@ -19,7 +19,7 @@ TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
 .PHONY: help setup torch test check-no-std lint fuzz bench demo
 
 help:
-	@echo "make demo    sim serve + bot: 2 laps of the default track over SCR UDP"
+	@echo "make demo    train OPGD, export, drive 2 laps with the bot against sim serve"
 	@echo "make test    every test: cargo test, no_std proof, clippy, 15 s fuzz per target"
 	@echo "make bench   criterion benchmarks of the per-tick path"
 	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
@@ -72,8 +72,7 @@ bench: setup
 	$(CARGO) bench -p sim --bench step
 	$(CARGO) bench -p tests --bench udp
 
-# Training arrives with the trainer (issue 4); today the demo drives the
-# runtime's built-in controller.
-demo:
+# Train a small OPGD policy, export it, drive 2 laps with it over SCR UDP.
+demo: torch
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
 	scripts/demo.sh

@@ -1,23 +1,41 @@
 #!/usr/bin/env bash
-# The demo on the embedded simulator: `sim serve` on the default track and
-# the bot driving it over SCR UDP, 2 laps, then both summaries.
-#   scripts/demo.sh [TRACK] [LAPS]       (DEMO_PORT picks the UDP port, 3001)
-# Training a policy first arrives with the trainer (issue 4); until then the
-# bot drives with the runtime's built-in controller.
+# The demo on the embedded simulator: train a small OPGD policy, export it,
+# then drive 2 laps with it over SCR UDP (`sim serve` + `bot`).
+#   scripts/demo.sh [TRACK]      (DEMO_PORT picks the UDP port, default 3001)
+#
+# The training budget fits a laptop CPU: a behaviour-cloning warm start from
+# the runtime's built-in controller (10,000 steps), then OPGD fine-tuning
+# (6,000 steps, the actor held for the first 3,000 critic updates), with a
+# 2-lap evaluation every 2,000 steps; the bot drives the evaluation-best
+# model (best.model). policy.model is the final one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TRACK="${1:-opgd-speedway}"
-LAPS="${2:-2}"
 PORT="${DEMO_PORT:-3001}"
-cargo build --release -q -p sim -p bot
+RUN="runs/demo"
+# The dev profile is optimised (see Cargo.toml) and shares `make test`'s build.
+cargo build -q -p sim -p bot -p trainer
+rm -rf "$RUN"
+echo "== training OPGD on $TRACK (embedded simulator)"
+start=$(date +%s)
+target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 6000 \
+  --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000
+echo "training took $(( $(date +%s) - start )) s"
+echo
+echo "== evaluation with the runtime (best.model, then policy.model)"
+target/debug/trainer eval --model "$RUN/best.model" --tracks "$TRACK" --laps 2
+target/debug/trainer eval --model "$RUN/policy.model" --tracks "$TRACK" --laps 2 | tail -n 1
+echo
 log="$(mktemp -d)"
-target/release/sim serve --track "$TRACK" --laps "$LAPS" --port "$PORT" >"$log/race.txt" 2>"$log/sim.err" &
+target/debug/sim serve --track "$TRACK" --laps 2 --port "$PORT" >"$log/race.txt" 2>"$log/sim.err" &
 sim_pid=$!
 trap 'kill $sim_pid 2>/dev/null || true' EXIT
-echo "== bot (built-in controller) vs sim serve --track $TRACK --laps $LAPS on port $PORT"
-target/release/bot --server "127.0.0.1:$PORT" --connect-timeout-s 20
+echo "== bot --model $RUN/best.model vs sim serve --track $TRACK --laps 2 on port $PORT"
+target/debug/bot --server "127.0.0.1:$PORT" --model "$RUN/best.model" --connect-timeout-s 20
 wait "$sim_pid"
 trap - EXIT
 echo
 echo "== the simulator's race result"
 cat "$log/race.txt"
+echo
+echo "metrics: $RUN/metrics.csv   models: $RUN/best.model, $RUN/policy.model"

@@ -36,6 +36,11 @@ pub struct AgentConfig {
     pub td3_noise: [f64; 2],
     /// TD3: actor and target update every this many critic updates (2).
     pub td3_delay: u64,
+    /// Critic updates before the actor's first (0 in the papers). After an
+    /// imitation warm start the critic must learn the teacher's values
+    /// before its gradient may move the actor, or it wrecks the start.
+    #[serde(default)]
+    pub actor_warmup: i64,
 }
 
 impl Default for AgentConfig {
@@ -52,6 +57,7 @@ impl Default for AgentConfig {
             opgd_delta: 0.05,
             td3_noise: [0.2, 0.5],
             td3_delay: 2,
+            actor_warmup: 0,
         }
     }
 }
@@ -83,6 +89,8 @@ pub trait Agent {
     fn named(&self) -> Vec<(String, Tensor)>;
     /// Restores [`Agent::named`].
     fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()>;
+    /// Copies the actor into its target (after imitation changed the actor).
+    fn sync_actor_target(&mut self);
 
     /// The policy's action for one observation (no noise).
     fn act(&self, obs: &[f32; OBS_DIM], device: Device) -> [f32; ACTION_DIM] {

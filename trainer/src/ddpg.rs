@@ -54,6 +54,10 @@ impl Agent for Ddpg {
         &self.actor
     }
 
+    fn sync_actor_target(&mut self) {
+        self.actor_target = self.actor.copy();
+    }
+
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
         let target = tch::no_grad(|| {
@@ -67,7 +71,9 @@ impl Agent for Ddpg {
 
         let a = self.actor.forward(&batch.obs);
         let actor_loss = -self.critic.forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
-        self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+        if self.critic_opt.t > c.actor_warmup {
+            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+        }
 
         self.actor.soft_update_into(&mut self.actor_target, c.tau);
         self.critic.soft_update_into(&mut self.critic_target, c.tau);

@@ -49,6 +49,8 @@ pub trait Env {
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step>;
     /// Laps completed in this episode.
     fn laps(&self) -> u32;
+    /// The sensors behind the current observation.
+    fn sensors(&self) -> Sensors;
 }
 
 /// The design's reward for one tick.
@@ -132,6 +134,10 @@ impl Env for SimEnv {
 
     fn laps(&self) -> u32 {
         self.episode.laps
+    }
+
+    fn sensors(&self) -> Sensors {
+        self.sensors
     }
 }
 
@@ -229,6 +235,10 @@ impl Env for ScrEnv {
 
     fn laps(&self) -> u32 {
         self.episode.laps
+    }
+
+    fn sensors(&self) -> Sensors {
+        self.sensors
     }
 }
 

@@ -86,9 +86,22 @@ struct TrainArgs {
     /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5).
     #[arg(long, default_value_t = 1e-5)]
     noise_decay: f64,
+    /// Exploration epsilon at step 0 (DDPG-Keras-Torcs: 1).
+    #[arg(long, default_value_t = 1.0)]
+    noise_start: f64,
+    /// Critic updates before the actor's first (useful after --imitate).
+    #[arg(long, default_value_t = 0)]
+    actor_warmup: i64,
     /// OPGD: start f_grad from this model file's `grad` network.
     #[arg(long)]
     grad_net: Option<PathBuf>,
+    /// Warm start: N steps of the built-in controller into the replay buffer,
+    /// and the actor fitted to its actions (behaviour cloning) before RL.
+    #[arg(long, default_value_t = 0)]
+    imitate: u64,
+    /// Evaluate every N steps (2 laps with the runtime); the best goes to best.model.
+    #[arg(long, default_value_t = 0)]
+    eval_every: u64,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -148,9 +161,11 @@ fn run() -> Result<()> {
                 max_episode_ticks: a.max_episode_ticks,
                 learning_starts: a.learning_starts,
                 checkpoint_every: a.checkpoint_every.max(1),
-                agent: AgentConfig { batch: a.batch, hidden: a.hidden, ..AgentConfig::default() },
-                noise: Noise { decay: a.noise_decay, ..Noise::default() },
+                agent: AgentConfig { batch: a.batch, hidden: a.hidden, actor_warmup: a.actor_warmup, ..AgentConfig::default() },
+                noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },
                 grad_net: a.grad_net,
+                imitation_steps: a.imitate,
+                eval_every: a.eval_every,
             };
             let dev = device(cli.cpu);
             eprintln!("trainer: {:?} on {} ({}), {} steps, seed {}, device {:?}", config.algo, config.track, config.env, config.steps, config.seed, dev);

@@ -19,6 +19,13 @@ pub struct Noise {
     pub decay: f64,
     /// Epsilon never falls below this (0 in DDPG-Keras-Torcs).
     pub floor: f64,
+    /// Epsilon at step 0 (1 in DDPG-Keras-Torcs; lower after a warm start).
+    #[serde(default = "one")]
+    pub start: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Default for Noise {
@@ -29,6 +36,7 @@ impl Default for Noise {
             sigma: [0.3, 0.1, 0.05],
             decay: 1.0 / 100_000.0,
             floor: 0.0,
+            start: 1.0,
         }
     }
 }
@@ -36,7 +44,7 @@ impl Default for Noise {
 impl Noise {
     /// Epsilon after `step` steps.
     pub fn epsilon(&self, step: u64) -> f64 {
-        (1.0 - step as f64 * self.decay).max(self.floor)
+        (self.start - step as f64 * self.decay).max(self.floor)
     }
 
     /// The noisy action for `a` at `step`, clipped to the action bounds.

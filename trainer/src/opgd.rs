@@ -153,6 +153,10 @@ impl Agent for Opgd {
         &self.actor
     }
 
+    fn sync_actor_target(&mut self) {
+        self.actor_target = self.actor.copy();
+    }
+
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
         // Line 6: the critic.
@@ -185,7 +189,9 @@ impl Agent for Opgd {
         let a = self.actor.forward(&batch.obs);
         let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(&batch.obs, &a)));
         let actor_loss = -(&a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
-        self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+        if self.critic_opt.t > c.actor_warmup {
+            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
+        }
 
         self.actor.soft_update_into(&mut self.actor_target, c.tau);
         self.critic.soft_update_into(&mut self.critic_target, c.tau);

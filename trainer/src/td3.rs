@@ -63,6 +63,10 @@ impl Agent for Td3 {
         &self.actor
     }
 
+    fn sync_actor_target(&mut self) {
+        self.actor_target = self.actor.copy();
+    }
+
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
         let [noise, clip] = c.td3_noise;
@@ -85,7 +89,7 @@ impl Agent for Td3 {
             critic_loss += loss.double_value(&[]) / 2.0;
         }
         self.updates += 1;
-        if self.updates % c.td3_delay == 0 {
+        if self.updates % c.td3_delay == 0 && self.critic_opts[0].t > c.actor_warmup {
             let a = self.actor.forward(&batch.obs);
             let actor_loss = -self.critics[0].forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
             self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);

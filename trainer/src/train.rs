@@ -75,6 +75,15 @@ pub struct TrainConfig {
     pub noise: Noise,
     /// f^grad to start from (OPGD).
     pub grad_net: Option<PathBuf>,
+    /// Warm start: drive this many steps with the runtime's built-in
+    /// controller first, fill the replay buffer with them and fit the actor
+    /// to its actions (behaviour cloning); 0 = learn from scratch.
+    #[serde(default)]
+    pub imitation_steps: u64,
+    /// Evaluate the policy (with the runtime, 2 laps) every this many steps
+    /// and keep the best as `best.model`; 0 = never.
+    #[serde(default)]
+    pub eval_every: u64,
 }
 
 /// What a run ends with.
@@ -104,6 +113,8 @@ struct Progress {
     metrics_rows: u64,
     wall_s: f64,
     recent_returns: Vec<f64>,
+    imitated: bool,
+    best_score: Option<f64>,
 }
 
 /// Builds the agent a config asks for.
@@ -232,6 +243,16 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
 
     let mut env = make_env(config)?;
     let mut rng = Rng::from_state(progress.rng);
+    if config.imitation_steps > 0 && !progress.imitated {
+        let loss = imitate(agent.as_mut(), env.as_mut(), config, &mut replay, &mut rng, device)?;
+        if !quiet {
+            eprintln!("trainer: imitation warm start, {} steps, actor MSE {loss:.5}", config.imitation_steps);
+        }
+        progress.imitated = true;
+        if config.eval_every > 0 {
+            keep_if_best(agent.as_ref(), config, &mut progress, out)?;
+        }
+    }
     let mut obs = env.reset(progress.episode_seed)?;
     // Replay the interrupted episode's actions to restore the simulator.
     for a in progress.episode_actions.clone() {
@@ -304,6 +325,9 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             obs = env.reset(progress.episode_seed)?;
         }
         bar.set_position(progress.step);
+        if config.eval_every > 0 && progress.step % config.eval_every == 0 {
+            keep_if_best(agent.as_ref(), config, &mut progress, out)?;
+        }
         if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
             metrics.flush()?;
             progress.rng = rng.state();
@@ -323,6 +347,71 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         wall_s: wall_before + started.elapsed().as_secs_f64(),
         final_return,
     })
+}
+
+/// Drives 2 laps with the runtime and keeps the model as `best.model` when it
+/// beats the best so far: clean laps (never off the track) first, then less
+/// time for them.
+fn keep_if_best(agent: &dyn Agent, config: &TrainConfig, progress: &mut Progress, out: &Path) -> Result<()> {
+    let bytes = model_file(agent, config, progress.step, "eval")?;
+    let r = crate::eval::evaluate(&bytes, &config.track, 2, 12_000, None)?;
+    let clean_laps = if r.off_track_ticks == 0 { r.laps as f64 } else { 0.0 };
+    let score = clean_laps * 1e6 - r.lap_times.iter().sum::<f64>();
+    if progress.best_score.is_none_or(|b| score > b) {
+        progress.best_score = Some(score);
+        write_atomic(&out.join("best.model"), &bytes)?;
+    }
+    Ok(())
+}
+
+/// The warm start: the runtime's built-in controller drives (with the
+/// exploration noise on what it sends, so the data covers recoveries), every
+/// transition goes into the replay buffer, and the actor is regressed (MSE)
+/// onto the controller's clean actions. Returns the final MSE.
+fn imitate(
+    agent: &mut dyn Agent,
+    env: &mut dyn Env,
+    config: &TrainConfig,
+    replay: &mut Replay,
+    rng: &mut Rng,
+    device: Device,
+) -> Result<f64> {
+    let teacher = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
+    let mut states: Vec<f32> = Vec::new();
+    let mut labels: Vec<f32> = Vec::new();
+    let mut obs = env.reset(config.seed ^ 0xB0B)?;
+    for k in 0..config.imitation_steps {
+        let clean = runtime::obs::clip_action(teacher.built_in(&env.sensors()));
+        // Half the time drive clean, half with noise: both kinds of state.
+        // (Full-strength noise, whatever the run's epsilon: narrow data makes
+        // a policy that cannot recover from its own small errors.)
+        let noisy = if (k / 500) % 2 == 0 { clean } else { Noise { start: 1.0, ..config.noise }.apply(clean, 0, rng) };
+        let step = env.step(noisy)?;
+        replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
+        states.extend_from_slice(&obs);
+        labels.extend_from_slice(&clean);
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            obs = env.reset(config.seed ^ (0xB0B + k))?;
+        }
+    }
+    let n = labels.len() / ACTION_DIM;
+    let x = Tensor::from_slice(&states).view([n as i64, -1]).to_device(device);
+    let y = Tensor::from_slice(&labels).view([n as i64, ACTION_DIM as i64]).to_device(device);
+    let params = agent.actor().parameters();
+    let mut opt = crate::nets::Adam::new(&params, 1e-3);
+    let mut loss_value = 0.0;
+    let batch = 256.min(n);
+    for _ in 0..(20 * n / batch).max(200) {
+        let idx: Vec<i64> = (0..batch).map(|_| rng.below(n) as i64).collect();
+        let idx = Tensor::from_slice(&idx).to_device(device);
+        let loss = agent.actor().forward(&x.index_select(0, &idx)).mse_loss(&y.index_select(0, &idx), tch::Reduction::Mean);
+        opt.minimize(&params, &loss);
+        loss_value = loss.double_value(&[]);
+    }
+    drop(params);
+    agent.sync_actor_target();
+    Ok(loss_value)
 }
 
 /// The model file of a run folder's checkpoint (`trainer export`).

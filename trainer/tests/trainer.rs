@@ -36,6 +36,8 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         agent: AgentConfig { hidden: vec![32, 32], batch: 16, buffer: 5000, ..AgentConfig::default() },
         noise: Noise::default(),
         grad_net: None,
+        imitation_steps: 0,
+        eval_every: 0,
     }
 }
 
