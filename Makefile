@@ -71,6 +71,7 @@ bench: setup
 	$(CARGO) bench -p tests --bench tick
 	$(CARGO) bench -p sim --bench step
 	$(CARGO) bench -p tests --bench udp
+	$(CARGO) bench -p trainer --bench updates
 
 # Train a small OPGD policy, export it, drive 2 laps with it over SCR UDP.
 demo: torch
