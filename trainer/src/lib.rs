@@ -8,8 +8,10 @@
 //!   bottom;
 //! * [`nets`], [`replay`], [`noise`]: the shared pieces;
 //! * [`train`]: the loop, metrics, checkpoints, export;
-//! * [`eval`]: driving an exported model with the runtime.
+//! * [`eval`]: driving an exported model with the runtime;
+//! * [`compare`]: algorithms x seeds on one budget, `summary.md`.
 pub mod agent;
+pub mod compare;
 pub mod ddpg;
 pub mod env;
 pub mod eval;

@@ -34,6 +34,18 @@ enum Command {
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
     Eval(EvalArgs),
+    /// Train every algorithm on the same budget and seeds; writes OUT/summary.md.
+    Compare {
+        /// Algorithms, comma-separated.
+        #[arg(long, value_delimiter = ',', value_enum, default_value = "opgd,ddpg")]
+        algos: Vec<Algo>,
+        /// Seeds per algorithm (0..K).
+        #[arg(long, default_value_t = 3)]
+        seeds: u64,
+        /// The training settings shared by every run (its --algo, --seed are ignored).
+        #[command(flatten)]
+        train: TrainArgs,
+    },
     /// Write the model file of a run's last checkpoint.
     Export {
         /// The run folder (with checkpoint.ot).
@@ -147,26 +159,37 @@ fn device(cpu: bool) -> Device {
     }
 }
 
+fn train_config(a: &TrainArgs) -> TrainConfig {
+    TrainConfig {
+        algo: a.algo,
+        track: a.track.clone(),
+        env: a.env.clone(),
+        steps: a.steps,
+        seed: a.seed,
+        max_episode_ticks: a.max_episode_ticks,
+        learning_starts: a.learning_starts,
+        checkpoint_every: a.checkpoint_every.max(1),
+        agent: AgentConfig { batch: a.batch, hidden: a.hidden.clone(), actor_warmup: a.actor_warmup, ..AgentConfig::default() },
+        noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },
+        grad_net: a.grad_net.clone(),
+        imitation_steps: a.imitate,
+        eval_every: a.eval_every,
+    }
+}
+
 fn run() -> Result<()> {
     let cli = Cli::parse();
     tch::set_num_threads(cli.threads.max(1));
     match cli.command {
+        Command::Compare { algos, seeds, train } => {
+            let base = train_config(&train);
+            let runs = trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, device(cli.cpu))?;
+            print!("{}", trainer::compare::summary_markdown(&base, &runs));
+            println!("\nwritten: {}", train.out.join("summary.md").display());
+            Ok(())
+        }
         Command::Train(a) => {
-            let config = TrainConfig {
-                algo: a.algo,
-                track: a.track,
-                env: a.env,
-                steps: a.steps,
-                seed: a.seed,
-                max_episode_ticks: a.max_episode_ticks,
-                learning_starts: a.learning_starts,
-                checkpoint_every: a.checkpoint_every.max(1),
-                agent: AgentConfig { batch: a.batch, hidden: a.hidden, actor_warmup: a.actor_warmup, ..AgentConfig::default() },
-                noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },
-                grad_net: a.grad_net,
-                imitation_steps: a.imitate,
-                eval_every: a.eval_every,
-            };
+            let config = train_config(&a);
             let dev = device(cli.cpu);
             eprintln!("trainer: {:?} on {} ({}), {} steps, seed {}, device {:?}", config.algo, config.track, config.env, config.steps, config.seed, dev);
             let outcome = train(&config, &a.out, a.resume, dev, a.quiet)?;
