@@ -26,8 +26,11 @@ pub struct RunSummary {
     pub wall_s: f64,
 }
 
-/// Reads the per-episode rows of a `metrics.csv`: (step, return, laps, lap_time).
-pub fn read_metrics(path: &Path) -> Result<Vec<(u64, f64, u32, Option<f64>)>> {
+/// One `metrics.csv` row as the summary needs it: (step, return, laps, lap time).
+pub type EpisodeRow = (u64, f64, u32, Option<f64>);
+
+/// Reads the per-episode rows of a `metrics.csv`.
+pub fn read_metrics(path: &Path) -> Result<Vec<EpisodeRow>> {
     let text = std::fs::read_to_string(path)?;
     let mut rows = Vec::new();
     for line in text.lines().skip(1) {
