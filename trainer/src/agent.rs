@@ -7,7 +7,10 @@ use runtime::obs::{ACTION_DIM, ACTION_HIGH, ACTION_LOW, OBS_DIM};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
-use crate::{nets::Mlp, replay::Batch};
+use crate::{
+    nets::{Adam, Mlp},
+    replay::Batch,
+};
 
 /// Hyperparameters shared by OPGD, DDPG and TD3; a fair comparison changes
 /// only the actor's gradient path.
@@ -138,6 +141,20 @@ pub fn clamp_actions(a: &Tensor) -> Tensor {
 /// The TD target `r + gamma (1 - terminated) Q'(s', pi'(s'))`.
 pub fn td_target(batch: &Batch, gamma: f64, next_q: &Tensor) -> Tensor {
     &batch.reward + (1.0 - &batch.terminated) * gamma * next_q
+}
+
+/// The critic step OPGD and DDPG share (design line 6): MSE of `Q(s, a)`
+/// against the TD target of the target networks. Returns the loss.
+pub fn critic_step(critic: &Mlp, opt: &mut Adam, critic_target: &Mlp, actor_target: &Mlp, batch: &Batch, gamma: f64) -> f64 {
+    let target = tch::no_grad(|| {
+        let next_a = actor_target.forward(&batch.next_obs);
+        let next_q = critic_target.forward(&state_action(&batch.next_obs, &next_a));
+        td_target(batch, gamma, &next_q)
+    });
+    let q = critic.forward(&state_action(&batch.obs, &batch.action));
+    let loss = q.mse_loss(&target, tch::Reduction::Mean);
+    opt.minimize(&critic.parameters(), &loss);
+    loss.double_value(&[])
 }
 
 /// Common export: the policy, then whatever else the agent learned.

@@ -60,14 +60,8 @@ impl Agent for Ddpg {
 
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
-        let target = tch::no_grad(|| {
-            let next_a = self.actor_target.forward(&batch.next_obs);
-            let next_q = self.critic_target.forward(&agent::state_action(&batch.next_obs, &next_a));
-            agent::td_target(batch, c.gamma, &next_q)
-        });
-        let q = self.critic.forward(&agent::state_action(&batch.obs, &batch.action));
-        let critic_loss = q.mse_loss(&target, tch::Reduction::Mean);
-        self.critic_opt.minimize(&self.critic.parameters(), &critic_loss);
+        let critic_loss =
+            agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, c.gamma);
 
         let a = self.actor.forward(&batch.obs);
         let actor_loss = -self.critic.forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
@@ -77,7 +71,7 @@ impl Agent for Ddpg {
 
         self.actor.soft_update_into(&mut self.actor_target, c.tau);
         self.critic.soft_update_into(&mut self.critic_target, c.tau);
-        Losses { critic: critic_loss.double_value(&[]), actor: actor_loss.double_value(&[]), ..Losses::default() }
+        Losses { critic: critic_loss, actor: actor_loss.double_value(&[]), ..Losses::default() }
     }
 
     fn export(&self) -> Vec<Network> {

@@ -73,6 +73,12 @@ impl Episode {
         Episode { ticks: 0, max_ticks, laps: 0, last_lap_clock: 0.0 }
     }
 
+    /// Judges the sensors after a step and builds its [`Step`].
+    fn step(&mut self, s: Sensors) -> Step {
+        let (terminated, truncated) = self.judge(&s);
+        Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s }
+    }
+
     /// Counts the tick; returns (terminated, truncated).
     fn judge(&mut self, s: &Sensors) -> (bool, bool) {
         self.ticks += 1;
@@ -126,10 +132,8 @@ impl Env for SimEnv {
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
         let a = self.driver.complete(&self.sensors, action);
-        let s = self.session.step(&a);
-        self.sensors = s;
-        let (terminated, truncated) = self.episode.judge(&s);
-        Ok(Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s })
+        self.sensors = self.session.step(&a);
+        Ok(self.episode.step(self.sensors))
     }
 
     fn laps(&self) -> u32 {
@@ -227,10 +231,8 @@ impl Env for ScrEnv {
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
         let a = self.driver.complete(&self.sensors, action);
         self.client.send_action(&a)?;
-        let s = self.next_sensors()?;
-        self.sensors = s;
-        let (terminated, truncated) = self.episode.judge(&s);
-        Ok(Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s })
+        self.sensors = self.next_sensors()?;
+        Ok(self.episode.step(self.sensors))
     }
 
     fn laps(&self) -> u32 {
