@@ -169,3 +169,22 @@ fn corrupted_checkpoint_is_a_clear_error() {
     let e = train(&small(Algo::Ddpg, 800), &dir, true, Device::Cpu, true).unwrap_err();
     assert!(format!("{e:#}").contains("cannot read checkpoint"), "{e:#}");
 }
+
+#[test]
+fn trains_against_an_scr_server_with_restarts() {
+    // `sim serve` in a thread; episodes of 100 ticks end with (meta 1).
+    let (ports, _server) = tests::race::start_server("opgd-oval", 50, 1);
+    let dir = run_dir("scr");
+    let config = TrainConfig {
+        env: format!("scr:127.0.0.1:{}", ports[0]),
+        max_episode_ticks: 100,
+        learning_starts: 50,
+        ..small(Algo::Ddpg, 350)
+    };
+    let outcome = train(&config, &dir, false, Device::Cpu, true).unwrap();
+    assert!(outcome.episodes >= 3, "three restarts at least: {}", outcome.episodes);
+    let metrics = String::from_utf8_lossy(&read(&dir.join("metrics.csv"))).into_owned();
+    let lengths: Vec<u32> = metrics.lines().skip(1).filter_map(|l| l.split(',').nth(7)?.parse().ok()).collect();
+    assert!(lengths.len() >= 3 && lengths.iter().all(|&n| n <= 100), "{metrics}");
+    // The server thread keeps waiting for answers; the process ends it.
+}
