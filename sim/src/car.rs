@@ -443,8 +443,8 @@ const RR: usize = 3;
 impl Car {
     /// A car at rest at a world pose.
     pub fn new(params: CarParams, track: &Track, pos: [f64; 2], yaw: f64) -> Car {
+        // One walk from the start line finds any grid slot.
         let track_pos = track.locate(pos, track.segment_at(0.0));
-        let track_pos = track.locate(pos, track_pos.segment);
         Car {
             fuel: params.fuel,
             engine: params.revs[0],

@@ -76,23 +76,34 @@ impl Opgd {
                 let (actions, qv) = q_table(obs, &mu, self.config.opgd_delta, &q);
                 Opgd::central_differences(&actions, &qv)
             });
-            let g = self.grad.forward(&agent::state_action(obs, &mu));
-            let grad_loss = g.mse_loss(&g_target, tch::Reduction::Mean);
-            self.grad_opt.minimize(&self.grad.parameters(), &grad_loss);
-            let residual = tch::no_grad(|| g_target.square().sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).sqrt().mean(tch::Kind::Float));
-            let a = self.actor.forward(obs);
-            let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, &a)));
-            let actor_loss = -(&a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
-            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
-            last = Losses {
-                grad: grad_loss.double_value(&[]),
-                actor: actor_loss.double_value(&[]),
-                orth_residual: residual.double_value(&[]),
-                critic: 0.0,
-            };
+            let grad = self.fit_grad(obs, &mu, &g_target);
+            let (actor, _) = self.climb(obs, &mu, true);
+            // Stationarity measured on the known gradient: f_grad starts at zero.
+            last = Losses { grad, actor, orth_residual: mean_norm(&g_target), critic: 0.0 };
             first.get_or_insert(last);
         }
         (first.unwrap_or_default(), last)
+    }
+
+    /// f_grad(s, mu) fitted (MSE) to the QTable's differences; returns the loss.
+    fn fit_grad(&mut self, obs: &Tensor, mu: &Tensor, g_target: &Tensor) -> f64 {
+        let g = self.grad.forward(&agent::state_action(obs, mu));
+        let loss = g.mse_loss(g_target, tch::Reduction::Mean);
+        self.grad_opt.minimize(&self.grad.parameters(), &loss);
+        loss.double_value(&[])
+    }
+
+    /// Lines 5 and 7: f_grad at (s, mu), detached, is both the orthogonality
+    /// residual and dQ/da for the actor's step (taken when `step`). Returns
+    /// the actor's loss and the residual.
+    fn climb(&mut self, obs: &Tensor, mu: &Tensor, step: bool) -> (f64, f64) {
+        let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, mu)));
+        let a = self.actor.forward(obs);
+        let loss = -(&a * &dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
+        if step {
+            self.actor_opt.minimize(&self.actor.parameters(), &loss);
+        }
+        (loss.double_value(&[]), mean_norm(&dq_da))
     }
 
     /// f_grad, to start from a pre-trained one (`--grad-net`).
@@ -104,6 +115,11 @@ impl Opgd {
     pub fn q_table(&self, obs: &Tensor, mu: &Tensor) -> (Tensor, Tensor) {
         q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.forward(sa))
     }
+}
+
+/// Mean over the batch of each row's Euclidean norm.
+fn mean_norm(g: &Tensor) -> f64 {
+    g.square().sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).sqrt().mean(tch::Kind::Float).double_value(&[])
 }
 
 /// Line 4: the QTable of any `q([s, a]) -> [N, 1]`. Returns the probe
@@ -158,10 +174,10 @@ impl Agent for Opgd {
     }
 
     fn update(&mut self, batch: &Batch) -> Losses {
-        let c = &self.config;
+        let (gamma, tau, warmup) = (self.config.gamma, self.config.tau, self.config.actor_warmup);
         // Line 6: the critic.
         let critic_loss =
-            agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, c.gamma);
+            agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, gamma);
 
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
         let mu = tch::no_grad(|| self.actor.forward(&batch.obs));
@@ -169,32 +185,14 @@ impl Agent for Opgd {
             let (actions, q) = self.q_table(&batch.obs, &mu);
             Opgd::central_differences(&actions, &q)
         });
-        let g = self.grad.forward(&agent::state_action(&batch.obs, &mu));
-        let grad_loss = g.mse_loss(&g_target, tch::Reduction::Mean);
-        self.grad_opt.minimize(&self.grad.parameters(), &grad_loss);
+        let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);
 
-        // Line 5: the orthogonality residual.
-        let residual = tch::no_grad(|| {
-            let g = self.grad.forward(&agent::state_action(&batch.obs, &mu));
-            g.square().sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).sqrt().mean(tch::Kind::Float)
-        });
+        // Lines 5 and 7: the residual, and the actor along f_grad (detached).
+        let (actor_loss, residual) = self.climb(&batch.obs, &mu, self.critic_opt.t > warmup);
 
-        // Line 7: the actor climbs along f_grad (detached).
-        let a = self.actor.forward(&batch.obs);
-        let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(&batch.obs, &a)));
-        let actor_loss = -(&a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
-        if self.critic_opt.t > c.actor_warmup {
-            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
-        }
-
-        self.actor.soft_update_into(&mut self.actor_target, c.tau);
-        self.critic.soft_update_into(&mut self.critic_target, c.tau);
-        Losses {
-            critic: critic_loss,
-            actor: actor_loss.double_value(&[]),
-            grad: grad_loss.double_value(&[]),
-            orth_residual: residual.double_value(&[]),
-        }
+        self.actor.soft_update_into(&mut self.actor_target, tau);
+        self.critic.soft_update_into(&mut self.critic_target, tau);
+        Losses { critic: critic_loss, actor: actor_loss, grad: grad_loss, orth_residual: residual }
     }
 
     fn export(&self) -> Vec<Network> {
