@@ -4,7 +4,8 @@
 //! Kept: the 0.002 s step with semi-implicit Euler; the Pacejka-like tyre with
 //! TORCS's skid factor, load sensitivity, camber factor and friction circle;
 //! per-wheel spin dynamics; the torque curve with engine braking, limiter
-//! cut and the engine locked to the wheels in gear; the 0.15 s shift cut;
+//! cut and the engine locked to the wheels in gear; the gearbox with its
+//! 0.15 s clutch release (requests wait, drive is cut);
 //! drag, wings and ride-height ground effect with a quasi-static heave;
 //! quasi-static load transfer (longitudinal by CG height, lateral by roll
 //! centres); brakes that lock; the steering rate limit and Ackermann; fuel
@@ -24,6 +25,9 @@ use crate::{
 pub const DT: f64 = 0.002;
 /// Gravity, m/s^2.
 const G: f64 = 9.81;
+/// TORCS's default engine-brake coefficient (engine.cpp), also the cap on
+/// the accelerator while the clutch releases after a shift.
+const ENGINE_BRAKE: f64 = 0.33;
 
 /// Everything the dynamics need to know about a car.
 #[derive(Clone, Debug, PartialEq)]
@@ -518,7 +522,7 @@ impl Car {
         let torque = if self.engine > limiter {
             0.0
         } else {
-            let k = 0.33 * (self.engine - tickover) / (p.revs[2] - tickover);
+            let k = ENGINE_BRAKE * (self.engine - tickover) / (p.revs[2] - tickover);
             p.max_torque(self.engine) * (accel * (1.0 + k) - k)
         };
         self.engine = (self.engine + torque / p.engine_inertia * DT).clamp(tickover, p.revs[2]);
@@ -544,19 +548,24 @@ impl Car {
         // The inner wheel gets the full angle (steer > 0 turns left: FL inner).
         let wheel_steer = if d >= 0.0 { [d, outer(d), 0.0, 0.0] } else { [outer(d), d, 0.0, 0.0] };
 
-        // Gearbox: a new gear starts a torque cut of `shift time`.
-        let gear = ctl.gear.clamp(-1, 6);
-        if gear != self.gear {
-            // Every change cuts torque, engaging first from neutral too: without
-            // that cut the launch spins the rears and the reference controller
-            // then hunts between gears (measured against the capture).
-            self.gear = gear;
-            self.shift_left = p.shift_time;
-        }
+        // Gearbox (transmission.cpp SimGearboxUpdate): while the clutch
+        // releases after a change, drive is cut, the accelerator is capped at
+        // the engine-brake coefficient and new requests wait; going up into
+        // first or neutral needs no release, every other change does.
+        let clutch_transfer = transfer;
         if self.shift_left > 0.0 {
             self.shift_left -= DT;
+        } else {
+            let gear = ctl.gear.clamp(-1, 6);
+            if gear != self.gear {
+                let up_to_first = gear > self.gear && gear <= 1;
+                self.gear = gear;
+                self.shift_left = if up_to_first { 0.0 } else { p.shift_time };
+            }
+        }
+        if self.shift_left > 0.0 {
             transfer = 0.0;
-            accel = accel.min(0.1);
+            accel = accel.min(ENGINE_BRAKE);
         }
         let gear_index = if self.gear < 0 { 0 } else { self.gear as usize };
         let ratio = if self.gear == 0 { 0.0 } else { p.gear_ratios[gear_index] * p.final_ratio };
@@ -566,7 +575,7 @@ impl Car {
         let torque = if self.engine > limiter {
             0.0
         } else {
-            let k = 0.33 * (self.engine - tickover) / (revs_max - tickover);
+            let k = ENGINE_BRAKE * (self.engine - tickover) / (revs_max - tickover);
             p.max_torque(self.engine) * (accel * (1.0 + k) - k)
         };
         self.fuel = (self.fuel - torque.abs() * self.engine * p.fuel_cons * 1e-7 * DT).max(0.0);
@@ -683,8 +692,9 @@ impl Car {
         // Engine speed: locked to the wheels in gear, free otherwise.
         let axle_spin = (self.spin[RL] + self.spin[RR]) / 2.0;
         let free = self.engine + torque / p.engine_inertia * DT;
-        if ratio != 0.0 && transfer > 0.01 {
-            let t4 = transfer.powi(4);
+        // The engine follows the clutch pedal only, also during a release.
+        if ratio != 0.0 && clutch_transfer > 0.01 {
+            let t4 = clutch_transfer.powi(4);
             self.engine = axle_spin * ratio * t4 + free * (1.0 - t4);
         } else {
             self.engine = free;
@@ -692,7 +702,7 @@ impl Car {
         self.engine = self.engine.max(tickover);
         if self.engine > revs_max {
             self.engine = revs_max;
-            if ratio != 0.0 && transfer > 0.01 {
+            if ratio != 0.0 && clutch_transfer > 0.01 {
                 self.spin[RL] = revs_max / ratio;
                 self.spin[RR] = revs_max / ratio;
             }

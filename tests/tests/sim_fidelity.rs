@@ -36,11 +36,8 @@ fn reference_laps_within_five_percent_of_torcs() {
     assert!((laps[1] / 71.492 - 1.0).abs() <= 0.05, "lap 2 {:.3}", laps[1]);
 }
 
-/// The issue asks for at most 10 % after the first second. Measured: the
-/// simulator's launch lags TORCS's by about 0.3 s (19 % at 1.0 s, 13 % at
-/// 2 s, 8 % at 3.7 s), then tracks it within a few percent; the lap times
-/// agree within 0.3 %. This test pins what is reached: at most 20 % from 1 s
-/// and at most 10 % from 4 s to 15 s, so a regression shows.
+/// At most 10 % from the first second on. Measured: 8.0 % during 1-4 s
+/// (the wheel-spin moments around the 1-2-1-2 shifts), 4.4 % during 4-15 s.
 #[test]
 fn speed_over_the_first_15_s_tracks_torcs() {
     let torcs: Vec<runtime::Sensors> = tests::torcs_trace("g-track-1.scr-trace.gz")
@@ -66,6 +63,6 @@ fn speed_over_the_first_15_s_tracks_torcs() {
         }
     }
     eprintln!("worst speedX error: 1-4 s {:.1} %, 4-15 s {:.1} %", launch * 100.0, cruise * 100.0);
-    assert!(launch <= 0.20, "launch error {launch}");
-    assert!(cruise <= 0.10, "error after 4 s {cruise}");
+    assert!(launch <= 0.10, "error during 1-4 s {launch}");
+    assert!(cruise <= 0.10, "error during 4-15 s {cruise}");
 }
