@@ -16,7 +16,7 @@ export PATH := $(VENV)/bin:$(PATH)
 export LIBTORCH_USE_PYTORCH := 1
 TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
 
-.PHONY: help setup torch test check-no-std lint fuzz bench demo
+.PHONY: help setup torch fonts test check-no-std lint fuzz bench demo
 
 help:
 	@echo "make demo    train OPGD, export, drive 2 laps with the bot against sim serve"
@@ -45,6 +45,12 @@ setup: torch
 	@test -f /usr/share/games/torcs/tracks/road/g-track-1/g-track-1.xml || [ -n "$${TORCS_DATA:-}" ] || \
 	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends torcs-data; }
 	@command -v cargo-fuzz >/dev/null || $(CARGO) install cargo-fuzz --locked
+	@$(MAKE) --no-print-directory fonts
+
+# A TrueType font for the trainer's plot labels (read at run time).
+fonts:
+	@test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || [ -n "$${OPGD_PLOT_FONT:-}" ] || \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends fonts-dejavu-core; }
 
 test: setup
 	$(CARGO) test --workspace
@@ -74,6 +80,6 @@ bench: setup
 	$(CARGO) bench -p trainer --bench updates
 
 # Train a small OPGD policy, export it, drive 2 laps with it over SCR UDP.
-demo: torch
+demo: torch fonts
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
 	scripts/demo.sh

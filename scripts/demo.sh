@@ -38,4 +38,4 @@ echo
 echo "== the simulator's race result"
 cat "$log/race.txt"
 echo
-echo "metrics: $RUN/metrics.csv   models: $RUN/best.model, $RUN/policy.model"
+echo "plots: $RUN/train.png   metrics: $RUN/metrics.csv   models: $RUN/best.model, $RUN/policy.model"

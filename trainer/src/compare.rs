@@ -1,13 +1,16 @@
 //! `trainer compare`: every algorithm on the same budget, environment and
-//! seeds, summarised in `summary.md` (the paper's comparison in numbers;
-//! its Figure 2 plots are not drawn yet).
+//! seeds, summarised in `summary.md` and drawn as the paper's Figure 2
+//! (`reward.png`, `loss.png`: mean and spread across seeds).
 
 use std::{fmt::Write as _, path::Path};
 
 use anyhow::Result;
 use tch::Device;
 
-use crate::train::{train, Algo, TrainConfig};
+use crate::{
+    metrics, plot,
+    train::{train, Algo, TrainConfig},
+};
 
 /// One run's numbers, read back from its `metrics.csv`.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,45 +29,31 @@ pub struct RunSummary {
     pub wall_s: f64,
 }
 
-/// One `metrics.csv` row as the summary needs it: (step, return, laps, lap time).
-pub type EpisodeRow = (u64, f64, u32, Option<f64>);
-
-/// Reads the per-episode rows of a `metrics.csv`.
-pub fn read_metrics(path: &Path) -> Result<Vec<EpisodeRow>> {
-    let text = std::fs::read_to_string(path)?;
-    let mut rows = Vec::new();
-    for line in text.lines().skip(1) {
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() < 11 {
-            continue;
-        }
-        rows.push((f[0].parse()?, f[2].parse()?, f[9].parse()?, f[10].parse().ok()));
-    }
-    Ok(rows)
-}
-
-/// Trains `algos` x `seeds` from `base` into `out/ALGO__SEED` and writes
-/// `out/summary.md`.
+/// Trains `algos` x `seeds` from `base` into `out/TRACK__ALGO__SEED` and
+/// writes `out/summary.md`, `out/reward.png` and `out/loss.png`.
 pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, device: Device) -> Result<Vec<RunSummary>> {
     let mut runs = Vec::new();
+    let mut curves = Vec::new();
     for &algo in algos {
         for seed in 0..seeds {
             let dir = out.join(format!("{}__{:?}__{seed}", base.track, algo).to_lowercase());
             let config = TrainConfig { algo, seed, ..base.clone() };
             eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
             let outcome = train(&config, &dir, false, device, true)?;
-            let rows = read_metrics(&dir.join("metrics.csv"))?;
+            let episodes = metrics::read(&dir.join("metrics.csv"))?;
             runs.push(RunSummary {
                 algo,
                 seed,
                 final_return: outcome.final_return,
-                best_lap: rows.iter().filter_map(|r| r.3).reduce(f64::min),
-                first_lap_step: rows.iter().find(|r| r.2 > 0).map(|r| r.0),
+                best_lap: episodes.iter().filter_map(|e| e.lap_time).reduce(f64::min),
+                first_lap_step: episodes.iter().find(|e| e.laps > 0).map(|e| e.step),
                 wall_s: outcome.wall_s,
             });
+            curves.push((algo, episodes));
         }
     }
     std::fs::write(out.join("summary.md"), summary_markdown(base, &runs))?;
+    plot::figure2(&curves, base.steps, out)?;
     Ok(runs)
 }
 
@@ -98,4 +87,30 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
         let _ = writeln!(md, "| {algo:?} | {} | {m:.0} +- {s:.0} | {best} | {first} | {wall:.0} s |", rs.len());
     }
     md
+}
+
+/// Redraws a `compare` folder's `reward.png` and `loss.png` from its runs'
+/// `metrics.csv` (folders `TRACK__ALGO__SEED`), and each run's `train.png`.
+pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    let mut runs = Vec::new();
+    let mut written = Vec::new();
+    let mut entries: Vec<_> = std::fs::read_dir(dir)?.collect::<std::io::Result<_>>()?;
+    entries.sort_by_key(|e| e.file_name());
+    for entry in entries {
+        let name = entry.file_name().to_string_lossy().to_string();
+        let algo = name.split("__").nth(1).and_then(|a| <Algo as clap::ValueEnum>::from_str(a, true).ok());
+        let metrics_path = entry.path().join("metrics.csv");
+        if let (Some(algo), true) = (algo, metrics_path.is_file()) {
+            let episodes = metrics::read(&metrics_path)?;
+            let png = entry.path().join("train.png");
+            plot::train_png(&episodes, &name, &png)?;
+            written.push(png);
+            runs.push((algo, episodes));
+        }
+    }
+    anyhow::ensure!(!runs.is_empty(), "{}: no TRACK__ALGO__SEED run folders with a metrics.csv", dir.display());
+    let steps = runs.iter().filter_map(|r| r.1.last()).map(|e| e.step).max().unwrap_or(1);
+    plot::figure2(&runs, steps, dir)?;
+    written.extend([dir.join("reward.png"), dir.join("loss.png")]);
+    Ok(written)
 }

@@ -9,15 +9,18 @@
 //! * [`nets`], [`replay`], [`noise`]: the shared pieces;
 //! * [`train`]: the loop, metrics, checkpoints, export;
 //! * [`eval`]: driving an exported model with the runtime;
-//! * [`compare`]: algorithms x seeds on one budget, `summary.md`.
+//! * [`compare`]: algorithms x seeds on one budget, `summary.md`;
+//! * [`metrics`], [`plot`]: `metrics.csv` read back, drawn as PNGs.
 pub mod agent;
 pub mod compare;
 pub mod ddpg;
 pub mod env;
 pub mod eval;
+pub mod metrics;
 pub mod nets;
 pub mod noise;
 pub mod opgd;
+pub mod plot;
 pub mod replay;
 pub mod td3;
 pub mod train;

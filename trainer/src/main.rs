@@ -46,6 +46,13 @@ enum Command {
         #[command(flatten)]
         train: TrainArgs,
     },
+    /// Draw PNGs from metrics.csv: DIR/train.png for a run folder; for a
+    /// `compare` folder, reward.png and loss.png (the paper's Figure 2) and
+    /// every run's train.png.
+    Plot {
+        /// A run folder (with metrics.csv) or a compare folder.
+        dir: PathBuf,
+    },
     /// Write the model file of a run's last checkpoint.
     Export {
         /// The run folder (with checkpoint.ot).
@@ -185,7 +192,9 @@ fn run() -> Result<()> {
             let base = train_config(&train);
             let runs = trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, device(cli.cpu))?;
             print!("{}", trainer::compare::summary_markdown(&base, &runs));
-            println!("\nwritten: {}", train.out.join("summary.md").display());
+            for file in ["summary.md", "reward.png", "loss.png"] {
+                println!("written: {}", train.out.join(file).display());
+            }
             Ok(())
         }
         Command::Train(a) => {
@@ -225,6 +234,21 @@ fn run() -> Result<()> {
                     let best = r.best_lap.map_or("-".into(), |b| format!("{b:.3}"));
                     println!("{:<16} {:>3} {:>5} {:>9} {:>7.0} {:>9}  {}", r.track, k, r.laps, best, r.damage, r.off_track_ticks, laps.join(" "));
                 }
+            }
+            Ok(())
+        }
+        Command::Plot { dir } => {
+            let metrics_path = dir.join("metrics.csv");
+            let written = if metrics_path.is_file() {
+                let png = dir.join("train.png");
+                let title = dir.file_name().map_or("run".into(), |n| n.to_string_lossy().to_string());
+                trainer::plot::train_png(&trainer::metrics::read(&metrics_path)?, &title, &png)?;
+                vec![png]
+            } else {
+                trainer::compare::replot(&dir)?
+            };
+            for png in written {
+                println!("wrote {}", png.display());
             }
             Ok(())
         }

@@ -339,6 +339,11 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let model = out.join("policy.model");
     let git = git_revision();
     write_atomic(&model, &model_file(agent.as_ref(), config, progress.step, &git)?)?;
+    // The run is complete without its picture: a missing font only warns.
+    let title = format!("{} on {}", format!("{:?}", config.algo).to_uppercase(), config.track);
+    if let Err(e) = crate::plot::train_png(&crate::metrics::read(&metrics_path)?, &title, &out.join("train.png")) {
+        eprintln!("warning: no train.png: {e:#}");
+    }
     let recent = &progress.recent_returns;
     let final_return = if recent.is_empty() { 0.0 } else { recent.iter().sum::<f64>() / recent.len() as f64 };
     Ok(TrainOutcome {

@@ -158,7 +158,48 @@ fn every_algorithm_exports_a_model_the_runtime_drives() {
         assert_eq!(model.grad().is_some(), algo == Algo::Opgd, "{algo:?}");
         let r = trainer::eval::evaluate(&bytes, "opgd-oval", 1, 200, None).unwrap();
         assert_eq!(r.ticks, 200, "{algo:?} drives");
+        // 3 panels (return, critic, actor), 4 with OPGD's residual.
+        let panels = if algo == Algo::Opgd { 4 } else { 3 };
+        assert_eq!(png_size(&dir.join("train.png")), (1000, 330 * panels), "{algo:?}");
     }
+}
+
+/// Width and height of a PNG file (its IHDR chunk).
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = read(path);
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{} is a PNG", path.display());
+    let be = |i: usize| u32::from_be_bytes(b[i..i + 4].try_into().unwrap());
+    (be(16), be(20))
+}
+
+#[test]
+fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
+    use trainer::metrics::Episode;
+    let run = |scale: f64| -> Vec<Episode> {
+        (1..=30)
+            .map(|i| Episode {
+                step: i * 100,
+                ret: scale * i as f64,
+                critic_loss: 1.0 / i as f64,
+                actor_loss: -(i as f64),
+                orth_residual: 0.0,
+                laps: 0,
+                lap_time: None,
+            })
+            .collect()
+    };
+    let dir = run_dir("figure2");
+    std::fs::create_dir_all(&dir).unwrap();
+    let runs = vec![(Algo::Opgd, run(1.0)), (Algo::Opgd, run(2.0)), (Algo::Ddpg, run(0.5))];
+    trainer::plot::figure2(&runs, 3000, &dir).unwrap();
+    assert_eq!(png_size(&dir.join("reward.png")), (1000, 330));
+    assert_eq!(png_size(&dir.join("loss.png")), (1000, 660));
+
+    let metrics = dir.join("metrics.csv");
+    let header = trainer::train::METRICS_HEADER;
+    std::fs::write(&metrics, format!("{header}\n100,0,5.0,0.1,-1,0,0,100,20.0,0,\n200,1,oops,0.1,-1,0,0,100,20.0,0,\n")).unwrap();
+    let e = format!("{:#}", trainer::metrics::read(&metrics).unwrap_err());
+    assert!(e.contains("metrics.csv line 3") && e.contains("return"), "{e}");
 }
 
 #[test]

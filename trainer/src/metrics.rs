@@ -1,0 +1,56 @@
+//! `metrics.csv` read back: one row per episode, columns found by their
+//! header names (see [`crate::train::METRICS_HEADER`]).
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+
+/// One episode of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Episode {
+    /// Environment steps at the end of the episode.
+    pub step: u64,
+    /// Undiscounted return.
+    pub ret: f64,
+    /// Mean critic loss over the episode's updates (0 before learning starts).
+    pub critic_loss: f64,
+    /// Mean actor loss (DDPG, TD3: -Q; OPGD: -Q through f^grad).
+    pub actor_loss: f64,
+    /// Mean OPGD orthogonality residual (0 for the other algorithms).
+    pub orth_residual: f64,
+    /// Laps completed.
+    pub laps: u32,
+    /// Last lap time, s, when a lap was completed.
+    pub lap_time: Option<f64>,
+}
+
+/// Reads every episode of a `metrics.csv`.
+pub fn read(path: &Path) -> Result<Vec<Episode>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let column = |name: &str| {
+        header.iter().position(|h| *h == name).with_context(|| format!("{}: no `{name}` column", path.display()))
+    };
+    let [step, ret, critic, actor, orth, laps, lap_time] =
+        ["step", "return", "critic_loss", "actor_loss", "orth_residual", "laps", "lap_time"].map(column);
+    let (step, ret, critic, actor, orth, laps, lap_time) = (step?, ret?, critic?, actor?, orth?, laps?, lap_time?);
+    let mut episodes = Vec::new();
+    for (n, line) in lines.enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != header.len() {
+            bail!("{} line {}: {} fields, the header has {}", path.display(), n + 2, f.len(), header.len());
+        }
+        let bad = |col: usize| format!("{} line {}: bad `{}` value {:?}", path.display(), n + 2, header[col], f[col]);
+        episodes.push(Episode {
+            step: f[step].parse().with_context(|| bad(step))?,
+            ret: f[ret].parse().with_context(|| bad(ret))?,
+            critic_loss: f[critic].parse().with_context(|| bad(critic))?,
+            actor_loss: f[actor].parse().with_context(|| bad(actor))?,
+            orth_residual: f[orth].parse().with_context(|| bad(orth))?,
+            laps: f[laps].parse().with_context(|| bad(laps))?,
+            lap_time: if f[lap_time].is_empty() { None } else { Some(f[lap_time].parse().with_context(|| bad(lap_time))?) },
+        });
+    }
+    Ok(episodes)
+}

@@ -1,0 +1,269 @@
+//! PNG plots of `metrics.csv`: `train.png` for one run (return and losses
+//! against environment steps), and the paper's Figure 2 for a comparison
+//! (`reward.png`, `loss.png`: per algorithm the mean across seeds, with the
+//! band from the lowest to the highest seed).
+//!
+//! Labels use a TrueType font read at run time (Debian's fonts-dejavu-core,
+//! which `make` installs, or the file named by `OPGD_PLOT_FONT`), so no font
+//! is compiled in and no fontconfig is needed.
+
+use std::{
+    ops::Range,
+    path::{Path, PathBuf},
+    sync::OnceLock,
+};
+
+use anyhow::{anyhow, Context, Result};
+use plotters::{coord::Shift, prelude::*};
+
+use crate::{metrics::Episode, train::Algo};
+
+const FONT: &str = "sans-serif";
+const FONT_CANDIDATES: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+/// Bins of the step axis in Figure 2 (seeds' episodes end at different steps).
+const BINS: usize = 40;
+/// Episodes in the moving average of `train.png`'s return.
+const SMOOTHING: usize = 10;
+
+/// One line of a panel, with an optional band (x, low, high) behind it.
+struct Curve {
+    label: String,
+    color: RGBColor,
+    points: Vec<(f64, f64)>,
+    band: Vec<(f64, f64, f64)>,
+}
+
+fn register_font() -> Result<()> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let paths: Vec<PathBuf> = match std::env::var_os("OPGD_PLOT_FONT") {
+                Some(p) => vec![p.into()],
+                None => FONT_CANDIDATES.iter().map(PathBuf::from).collect(),
+            };
+            for path in &paths {
+                if let Ok(bytes) = std::fs::read(path) {
+                    // plotters keeps fonts for the whole process.
+                    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                    return plotters::style::register_font(FONT, FontStyle::Normal, bytes)
+                        .map_err(|_| format!("{}: not a TrueType font", path.display()));
+                }
+            }
+            Err(format!(
+                "no font for the plot labels (looked for {}): install fonts-dejavu-core \
+                 (`make setup` does) or set OPGD_PLOT_FONT=/path/to/font.ttf",
+                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            ))
+        })
+        .clone()
+        .map_err(|e| anyhow!(e))
+}
+
+/// The y range covering every point and band, widened when flat; `None`
+/// when there is nothing to draw (on a log axis: nothing positive).
+fn y_range(curves: &[Curve], log: bool) -> Option<Range<f64>> {
+    let values = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.1).chain(c.band.iter().flat_map(|b| [b.1, b.2])))
+        .filter(|v| v.is_finite() && (!log || *v > 0.0));
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    if lo > hi {
+        return None;
+    }
+    Some(if log {
+        // Whole decades, so the log axis always has labelled ticks.
+        10f64.powf(lo.log10().floor())..10f64.powf(hi.log10().ceil().max(lo.log10().floor() + 1.0))
+    } else if hi - lo < 1e-9 {
+        lo - 1.0..hi + 1.0
+    } else {
+        let pad = (hi - lo) * 0.05;
+        lo - pad..hi + pad
+    })
+}
+
+/// A tick label of at most a few characters.
+fn short(v: f64) -> String {
+    let a = v.abs();
+    if a < 1e-9 {
+        "0".into()
+    } else if !(1e-2..1e5).contains(&a) {
+        format!("{v:.0e}")
+    } else if a >= 100.0 || a.fract() == 0.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// Draws one panel: the curves against environment steps `0..x_max`.
+fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, curves: &[Curve], log: bool, x_max: f64) -> Result<()> {
+    let draw_err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {title}: {e}");
+    let Some(y) = y_range(curves, log) else {
+        area.titled(&format!("{title}: no data"), (FONT, 20)).map_err(draw_err)?;
+        return Ok(());
+    };
+    let mut builder = ChartBuilder::on(area);
+    builder.caption(title, (FONT, 20)).margin(12).x_label_area_size(36).y_label_area_size(72);
+    let x = 0.0..x_max.max(1.0);
+    // The two axis kinds are different types: one generic body for both.
+    macro_rules! body {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc("environment steps")
+                .y_desc(y_desc)
+                .label_style((FONT, 14))
+                .x_label_formatter(&|v| short(*v))
+                .y_label_formatter(&|v| short(*v))
+                .draw()
+                .map_err(draw_err)?;
+            for c in curves {
+                if c.band.len() > 1 {
+                    let outline: Vec<(f64, f64)> =
+                        c.band.iter().map(|b| (b.0, b.2)).chain(c.band.iter().rev().map(|b| (b.0, b.1))).collect();
+                    chart.draw_series(std::iter::once(Polygon::new(outline, c.color.mix(0.18).filled()))).map_err(draw_err)?;
+                }
+                let points = c.points.iter().copied().filter(|p| p.1.is_finite() && (!log || p.1 > 0.0));
+                let color = c.color;
+                chart
+                    .draw_series(LineSeries::new(points, color.stroke_width(2)))
+                    .map_err(draw_err)?
+                    .label(c.label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            }
+            chart
+                .configure_series_labels()
+                .label_font((FONT, 14))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(draw_err)?;
+        }};
+    }
+    if log {
+        body!(builder.build_cartesian_2d(x, y.log_scale()).map_err(draw_err)?);
+    } else {
+        body!(builder.build_cartesian_2d(x, y).map_err(draw_err)?);
+    }
+    Ok(())
+}
+
+/// Writes a PNG of `rows` stacked panels of `width` x `row_height` pixels.
+fn figure(path: &Path, rows: usize, draw: impl FnOnce(&[DrawingArea<BitMapBackend, Shift>]) -> Result<()>) -> Result<()> {
+    register_font()?;
+    let root = BitMapBackend::new(path, (1000, 330 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    draw(&root.split_evenly((rows, 1)))?;
+    root.present().map_err(|e| anyhow!("writing {}: {e}", path.display()))?;
+    Ok(())
+}
+
+fn series(episodes: &[Episode], value: impl Fn(&Episode) -> f64) -> Vec<(f64, f64)> {
+    episodes.iter().map(|e| (e.step as f64, value(e))).collect()
+}
+
+fn moving_average(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
+    (0..points.len())
+        .map(|i| {
+            let from = (i + 1).saturating_sub(window);
+            let slice = &points[from..=i];
+            (points[i].0, slice.iter().map(|p| p.1).sum::<f64>() / slice.len() as f64)
+        })
+        .collect()
+}
+
+fn curve(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Curve {
+    Curve { label: label.into(), color, points, band: Vec::new() }
+}
+
+/// Colour of an algorithm, the same in every figure.
+fn color_of(algo: Algo) -> RGBColor {
+    match algo {
+        Algo::Opgd => RGBColor(0, 90, 200),
+        Algo::Ddpg => RGBColor(220, 80, 0),
+        Algo::Td3 => RGBColor(0, 150, 70),
+    }
+}
+
+/// `train.png` of one run, titled `title`: return (raw and a 10-episode
+/// moving average), critic loss, actor loss and, when the run logged one
+/// (OPGD), the orthogonality residual.
+pub fn train_png(episodes: &[Episode], title: &str, path: &Path) -> Result<()> {
+    let x_max = episodes.last().map_or(1.0, |e| e.step as f64);
+    let returns = series(episodes, |e| e.ret);
+    let has_residual = episodes.iter().any(|e| e.orth_residual > 0.0);
+    let color = RGBColor(0, 90, 200);
+    figure(path, if has_residual { 4 } else { 3 }, |areas| {
+        let smooth = moving_average(&returns, SMOOTHING);
+        let raw = curve("per episode", RGBColor(170, 170, 170), returns.clone());
+        panel(&areas[0], &format!("{title}: episode return"), "return", &[raw, curve("10-episode mean", color, smooth)], false, x_max)?;
+        let trained: Vec<Episode> = episodes.iter().filter(|e| e.critic_loss > 0.0).cloned().collect();
+        let critic = curve("critic (TD) loss", color, series(&trained, |e| e.critic_loss));
+        panel(&areas[1], "critic loss (log scale)", "mean per episode", &[critic], true, x_max)?;
+        let actor = curve("actor loss", color, series(&trained, |e| e.actor_loss));
+        panel(&areas[2], "actor loss", "mean per episode", &[actor], false, x_max)?;
+        if has_residual {
+            let orth = curve("f_grad residual", color, series(&trained, |e| e.orth_residual));
+            panel(&areas[3], "OPGD orthogonality residual (log scale)", "mean per episode", &[orth], true, x_max)?;
+        }
+        Ok(())
+    })
+    .with_context(|| format!("plotting {}", path.display()))
+}
+
+/// Per algorithm, the mean across seeds of `value` in each step bin, with
+/// the lowest and highest seed as its band.
+fn across_seeds(runs: &[(Algo, Vec<Episode>)], algo: Algo, steps: u64, value: &dyn Fn(&Episode) -> Option<f64>) -> Curve {
+    let width = steps.max(1) as f64 / BINS as f64;
+    let seeds: Vec<&Vec<Episode>> = runs.iter().filter(|r| r.0 == algo).map(|r| &r.1).collect();
+    let mut points = Vec::new();
+    let mut band = Vec::new();
+    for bin in 0..BINS {
+        let (from, to) = (bin as f64 * width, (bin + 1) as f64 * width);
+        let per_seed: Vec<f64> = seeds
+            .iter()
+            .filter_map(|episodes| {
+                let v: Vec<f64> =
+                    episodes.iter().filter(|e| (from..to).contains(&(e.step as f64)) || (bin + 1 == BINS && e.step as f64 == to)).filter_map(value).collect();
+                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+            })
+            .collect();
+        if per_seed.is_empty() {
+            continue;
+        }
+        let x = (from + to) / 2.0;
+        let mean = per_seed.iter().sum::<f64>() / per_seed.len() as f64;
+        points.push((x, mean));
+        band.push((x, per_seed.iter().copied().fold(f64::INFINITY, f64::min), per_seed.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
+    }
+    let label = format!("{} (mean of {} seeds, band: min-max)", format!("{algo:?}").to_uppercase(), seeds.len());
+    Curve { label, color: color_of(algo), points, band }
+}
+
+/// The paper's Figure 2 for `runs` (algorithm, episodes of one seed) of
+/// `steps` steps each: `reward.png` and `loss.png` in `out`.
+pub fn figure2(runs: &[(Algo, Vec<Episode>)], steps: u64, out: &Path) -> Result<()> {
+    let mut algos: Vec<Algo> = runs.iter().map(|r| r.0).collect();
+    algos.dedup();
+    let x_max = steps as f64;
+    let curves = |value: &dyn Fn(&Episode) -> Option<f64>| -> Vec<Curve> {
+        algos.iter().map(|&a| across_seeds(runs, a, steps, value)).collect()
+    };
+    let reward = out.join("reward.png");
+    figure(&reward, 1, |areas| panel(&areas[0], "episode return", "return", &curves(&|e| Some(e.ret)), false, x_max))
+        .with_context(|| format!("plotting {}", reward.display()))?;
+    let loss = out.join("loss.png");
+    figure(&loss, 2, |areas| {
+        let critic = curves(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
+        panel(&areas[0], "critic loss (log scale)", "mean per episode", &critic, true, x_max)?;
+        let actor = curves(&|e| (e.critic_loss > 0.0).then_some(e.actor_loss));
+        panel(&areas[1], "actor loss", "mean per episode", &actor, false, x_max)
+    })
+    .with_context(|| format!("plotting {}", loss.display()))
+}
