@@ -16,12 +16,13 @@ export PATH := $(VENV)/bin:$(PATH)
 export LIBTORCH_USE_PYTORCH := 1
 TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
 
-.PHONY: help setup torch fonts test check-no-std lint fuzz bench demo
+.PHONY: help setup torch fonts torcs test check-no-std lint fuzz bench demo
 
 help:
 	@echo "make demo    train OPGD, export, drive 2 laps with the bot against sim serve"
 	@echo "make test    every test: cargo test, no_std proof, clippy, 15 s fuzz per target"
 	@echo "make bench   criterion benchmarks of the per-tick path"
+	@echo "make torcs   build the SCR robot for real TORCS (then: torcs/race --track g-track-1)"
 	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
 
 torch: $(TORCH_STAMP)
@@ -52,8 +53,15 @@ fonts:
 	@test -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf || [ -n "$${OPGD_PLOT_FONT:-}" ] || \
 	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends fonts-dejavu-core; }
 
-test: setup
-	$(CARGO) test --workspace
+# Real TORCS 1.3.7 (Debian) with the project's SCR robot in a private
+# library folder under .cache/torcs (torcs/build.sh; nothing under /usr changes).
+torcs:
+	torcs/build.sh
+
+# OPGD_REQUIRE_TORCS: the real-TORCS tests fail instead of skipping.
+test: setup torcs
+	$(CARGO) build -q -p bot
+	OPGD_REQUIRE_TORCS=1 $(CARGO) test --workspace
 	$(MAKE) --no-print-directory check-no-std lint
 	scripts/fuzz.sh 15
 

@@ -13,3 +13,5 @@ pub fn torcs_trace(name: &str) -> Vec<String> {
 pub mod replay;
 
 pub mod race;
+
+pub mod torcs;

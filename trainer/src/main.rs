@@ -111,6 +111,12 @@ struct TrainArgs {
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
+    /// Actor (policy) learning rate (DDPG-Keras-Torcs: 1e-4).
+    #[arg(long, default_value_t = 1e-4)]
+    lr_actor: f64,
+    /// Critic learning rate, also f_grad's (DDPG-Keras-Torcs: 1e-3).
+    #[arg(long, default_value_t = 1e-3)]
+    lr_critic: f64,
     /// OPGD: start f_grad from this model file's `grad` network.
     #[arg(long)]
     grad_net: Option<PathBuf>,
@@ -176,7 +182,14 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         max_episode_ticks: a.max_episode_ticks,
         learning_starts: a.learning_starts,
         checkpoint_every: a.checkpoint_every.max(1),
-        agent: AgentConfig { batch: a.batch, hidden: a.hidden.clone(), actor_warmup: a.actor_warmup, ..AgentConfig::default() },
+        agent: AgentConfig {
+            batch: a.batch,
+            hidden: a.hidden.clone(),
+            actor_warmup: a.actor_warmup,
+            lr_actor: a.lr_actor,
+            lr_critic: a.lr_critic,
+            ..AgentConfig::default()
+        },
         noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,

@@ -1,0 +1,75 @@
+//! The project's SCR robot in real TORCS 1.3.7 (`make torcs`): its messages
+//! have the real server's structure and number style, the reference
+//! controller of the capture drives the same race through it, and the bot's
+//! built-in driver completes a lap of g-track-1.
+
+use runtime::scr;
+use sim::reference::ReferenceDriver;
+use tests::torcs;
+
+/// `(name v v ...)` groups of a sensor message: names and value counts.
+fn structure(message: &str) -> Vec<(String, usize)> {
+    message
+        .split('(')
+        .filter(|g| !g.is_empty())
+        .map(|g| {
+            let mut words = g.trim_end_matches(')').split(' ');
+            (words.next().unwrap().to_string(), words.count())
+        })
+        .collect()
+}
+
+#[test]
+fn reference_controller_through_the_robot_matches_the_capture() {
+    if !torcs::available("reference_controller_through_the_robot_matches_the_capture") {
+        return;
+    }
+    let port = 3101;
+    let race = torcs::race_for_client("g-track-1", 2, port);
+    let mut driver = ReferenceDriver::default();
+    let ours = torcs::record(port, |s| driver.act(s));
+    let out = race.join().unwrap();
+    assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
+
+    let capture: Vec<String> =
+        tests::torcs_trace("g-track-1.scr-trace.gz").into_iter().filter_map(|l| l.strip_prefix("S ").map(str::to_string)).collect();
+    // The capture's last line in the sensor slot is `***shutdown***`.
+    let want = structure(&capture[0]);
+    let mut buf = [0u8; scr::MAX_MESSAGE_LEN];
+    for (n, m) in ours.iter().enumerate() {
+        assert_eq!(m.last(), Some(&0), "message {n} is NUL-terminated");
+        let text = std::str::from_utf8(&m[..m.len() - 1]).unwrap();
+        assert_eq!(structure(text), want, "message {n}: groups and value counts as TORCS's");
+        // The number style: the runtime's emit writes TORCS's %g exactly.
+        let s = scr::parse_sensors(m).unwrap_or_else(|e| panic!("message {n}: {e}"));
+        let len = scr::emit_sensors(&s, &mut buf).unwrap();
+        assert_eq!(&buf[..len], &m[..], "message {n}: number style");
+    }
+    // The same controller in the same TORCS: the same race as the capture.
+    let laps = |stream: Vec<runtime::Sensors>| {
+        let mut laps: Vec<f32> = stream.iter().map(|s| s.last_lap_time).filter(|&t| t > 0.0).collect();
+        laps.dedup();
+        laps
+    };
+    let theirs = laps(capture.iter().filter_map(|l| scr::parse_sensors(l.as_bytes()).ok()).collect());
+    let mine = laps(ours.iter().map(|m| scr::parse_sensors(m).unwrap()).collect());
+    eprintln!("laps: robot {mine:?} s, capture {theirs:?} s; {} messages (capture {})", ours.len(), capture.len());
+    assert_eq!(mine.len(), 2, "two laps through the robot: {mine:?}");
+    for (lap, (m, t)) in mine.iter().zip(&theirs).enumerate() {
+        assert!((m - t).abs() <= 0.005 * t, "lap {}: {m} s vs the capture's {t} s", lap + 1);
+    }
+}
+
+#[test]
+fn built_in_driver_laps_g_track_1() {
+    if !torcs::available("built_in_driver_laps_g_track_1") {
+        return;
+    }
+    let out = torcs::race(&["--track", "g-track-1", "--laps", "1", "--port", "3111", "--json"]);
+    assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("{text}");
+    let scr_row = text.split("\"name\": \"scr 0\"").nth(1).expect("the SCR car in the results");
+    assert!(scr_row.contains("\"laps\": 1,"), "one lap completed: {text}");
+}
+
