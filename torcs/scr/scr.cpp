@@ -62,6 +62,7 @@ struct Client {
     int sock = -1;
     sockaddr_in peer{};
     bool identified = false;
+    bool restarting = false; /* (meta 1) seen: silent until the race ends */
     float angles[BEAMS];
     Action last;
     int focus_request = 360; /* none yet */
@@ -411,6 +412,8 @@ void new_race(int index, tCarElt *, tSituation *) {
 void drive(int index, tCarElt *car, tSituation *s) {
     Client &c = clients[index];
     memset(&car->ctrl, 0, sizeof car->ctrl);
+    car->_brakeCmd = 1.0f;
+    if (c.restarting) return; /* the race is ending: the client waits for the next */
     std::string msg = sensors(index, car, s);
     send_to(c, msg);
     char buf[4096];
@@ -429,6 +432,10 @@ void drive(int index, tCarElt *car, tSituation *s) {
     }
     if (a.meta == 1) {
         send_to(c, "***restart***");
+        printf("scr %d: restart asked at %.2f s: the race ends\n", index, s->currentTime);
+        fflush(stdout);
+        c.identified = false; /* the client re-identifies: no ***shutdown*** */
+        c.restarting = true;
         s->_raceState = RM_RACE_ENDED; /* the race ends cleanly, results written */
         a = Action();
     }
