@@ -4,10 +4,12 @@
 #   scripts/demo.sh [TRACK]      (DEMO_PORT picks the UDP port, default 3001)
 #
 # The training budget fits a laptop CPU: a behaviour-cloning warm start from
-# the runtime's built-in controller (10,000 steps), then OPGD fine-tuning
-# (6,000 steps, the actor held for the first 3,000 critic updates), with a
-# 2-lap evaluation every 2,000 steps; the bot drives the evaluation-best
-# model (best.model). policy.model is the final one.
+# the runtime's built-in controller (10,000 steps), then OPGD fine-tuning to
+# 14,000 steps with the actor's learning rate at 1e-5 (1e-4 undoes the warm
+# start within a few thousand updates; measured) and the actor held for the
+# first 3,000 critic updates, with a 2-lap evaluation every 2,000 steps. The
+# bot drives the evaluation-best model (best.model); policy.model is the
+# final one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TRACK="${1:-opgd-speedway}"
@@ -18,7 +20,7 @@ cargo build -q -p sim -p bot -p trainer
 rm -rf "$RUN"
 echo "== training OPGD on $TRACK (embedded simulator)"
 start=$(date +%s)
-target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 6000 \
+target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 14000 --lr-actor 1e-5 \
   --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000
 echo "training took $(( $(date +%s) - start )) s"
 echo

@@ -22,7 +22,8 @@ use crate::session::{CarResult, Session, TICK};
 /// How the server runs.
 #[derive(Clone, Debug)]
 pub struct ServerConfig {
-    /// Laps to race (the race ends when the leader completes them).
+    /// Laps to race: when the leader completes them, every other car
+    /// finishes as it next crosses the line (as in TORCS).
     pub laps: u32,
     /// Port of car 0; car `i` uses `port + i`.
     pub port: u16,
@@ -154,11 +155,14 @@ impl Server {
         let mut ticks = 0u64;
         let mut out = [0u8; MAX_MESSAGE_LEN];
         let mut buf = [0u8; MAX_MESSAGE_LEN];
+        // Each car's result, frozen when it finishes (TORCS keeps simulating
+        // finished cars until the last one is in).
+        let mut finish = FinishLine::new(cars);
         'race: loop {
             // Decided before this tick's messages go out, so every client sees
             // the tick that finished the race (its lap clock restarting).
-            let finished = session.results().iter().map(|r| r.laps).max().unwrap_or(0) >= self.config.laps
-                || self.config.max_ticks.is_some_and(|m| ticks >= m);
+            finish.update(session, self.config.laps);
+            let finished = finish.all() || self.config.max_ticks.is_some_and(|m| ticks >= m);
             for i in 0..cars {
                 let sensors = session.sensors(i);
                 let n = ServerMessage::Sensors(sensors).emit(&mut out).map_err(io::Error::other)?;
@@ -170,6 +174,7 @@ impl Server {
                         let angles = self.identify(i)?;
                         session.set_angles(i, angles);
                         session.reset(seed);
+                        finish = FinishLine::new(cars);
                         actions.iter_mut().for_each(|a| *a = Action::default());
                         continue 'race;
                     }
@@ -197,6 +202,45 @@ impl Server {
         for i in 0..cars {
             self.send(i, b"***shutdown***\0")?;
         }
-        Ok(RaceReport { cars: session.results(), ticks, timeouts, restarts, wall_s: started.elapsed().as_secs_f64() })
+        Ok(RaceReport { cars: finish.results(session), ticks, timeouts, restarts, wall_s: started.elapsed().as_secs_f64() })
+    }
+}
+
+/// TORCS's end of a race: the leader finishes after the race's laps; every
+/// other car when it next crosses the line after that, or when it spends
+/// longer on a lap than TORCS allows (84.5 s + track length / 10 m/s).
+struct FinishLine {
+    /// Laps of each car when the leader finished.
+    at_leader_finish: Option<Vec<u32>>,
+    results: Vec<Option<CarResult>>,
+}
+
+impl FinishLine {
+    fn new(cars: usize) -> FinishLine {
+        FinishLine { at_leader_finish: None, results: vec![None; cars] }
+    }
+
+    fn update(&mut self, session: &Session, laps: u32) {
+        let now: Vec<u32> = (0..self.results.len()).map(|i| session.laps(i)).collect();
+        if self.at_leader_finish.is_none() && now.iter().any(|&l| l >= laps) {
+            self.at_leader_finish = Some(now.clone());
+        }
+        let Some(at_finish) = &self.at_leader_finish else { return };
+        let lap_limit = 84.5 + session.track().length / 10.0;
+        for (i, slot) in self.results.iter_mut().enumerate() {
+            if slot.is_none() && (now[i] >= laps || now[i] > at_finish[i] || session.cur_lap_time(i) > lap_limit) {
+                *slot = Some(session.results()[i].clone());
+            }
+        }
+    }
+
+    fn all(&self) -> bool {
+        self.results.iter().all(Option::is_some)
+    }
+
+    /// Frozen results, the current ones for cars still out.
+    fn results(self, session: &Session) -> Vec<CarResult> {
+        let now = session.results();
+        self.results.into_iter().zip(now).map(|(frozen, now)| frozen.unwrap_or(now)).collect()
     }
 }

@@ -353,4 +353,9 @@ impl Session {
     pub fn laps(&self, i: usize) -> u32 {
         self.race[i].laps
     }
+
+    /// Car `i`'s time on its current lap, s (negative before the start).
+    pub fn cur_lap_time(&self, i: usize) -> f64 {
+        self.clock() - self.race[i].lap_start
+    }
 }

@@ -1,5 +1,6 @@
 //! The bot against `sim serve` over loopback UDP, as a user runs them: the
-//! built-in controller completes laps; two cars see each other.
+//! built-in controller completes laps; two cars see each other and both
+//! finish.
 
 use std::{thread, time::Duration};
 
@@ -32,7 +33,9 @@ fn two_cars_see_each_other() {
     let a = first.join().unwrap();
     let b = second.join().unwrap();
     let report = server.join().unwrap();
-    assert!(report.cars.iter().any(|c| c.laps >= 1), "a car completed the lap");
+    // As in TORCS, the leader's finish lets the other car complete its lap,
+    // and each result is frozen at its own finish.
+    assert!(report.cars.iter().all(|c| c.laps == 1), "both cars finish the lap: {:?}", report.cars);
     assert_eq!(a.ended_by, Some(EndReason::Shutdown));
     assert_eq!(b.ended_by, Some(EndReason::Shutdown));
     assert!(a.ticks > 100 && b.ticks > 100);
