@@ -33,9 +33,20 @@ target/debug/sim serve --track "$TRACK" --laps 2 --port "$PORT" >"$log/race.txt"
 sim_pid=$!
 trap 'kill $sim_pid 2>/dev/null || true' EXIT
 echo "== bot --model $RUN/best.model vs sim serve --track $TRACK --laps 2 on port $PORT"
-target/debug/bot --server "127.0.0.1:$PORT" --model "$RUN/best.model" --connect-timeout-s 20
+target/debug/bot --server "127.0.0.1:$PORT" --model "$RUN/best.model" --connect-timeout-s 20 --json > "$log/bot.json"
 wait "$sim_pid"
 trap - EXIT
+# The acceptance: 2 laps, never off the track (|trackPos| <= 1 every tick).
+python3 - "$log/bot.json" <<'PY'
+import json, sys
+b = json.load(open(sys.argv[1]))
+c = b["compute"]
+print(f"bot: {b['ticks']} ticks, laps {[round(t, 3) for t in b['lap_times']]}, max |trackPos| "
+      f"{b['max_abs_track_pos']:.3f}, damage {b['damage']:.0f}, {b['server_timeouts']} server timeouts, "
+      f"compute p50 {c['p50_us']:.0f} us, p99 {c['p99_us']:.0f} us, max {c['max_us']:.0f} us")
+if b["laps"] < 2 or b["max_abs_track_pos"] > 1.0:
+    sys.exit(f"demo: the policy did not drive 2 clean laps (laps {b['laps']}, max |trackPos| {b['max_abs_track_pos']:.3f})")
+PY
 echo
 echo "== the simulator's race result"
 cat "$log/race.txt"

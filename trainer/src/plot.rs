@@ -85,17 +85,28 @@ fn y_range(curves: &[Curve], log: bool) -> Option<Range<f64>> {
     })
 }
 
-/// A tick label of at most a few characters.
+/// A tick label: three significant digits, k and M for large values.
 fn short(v: f64) -> String {
+    fn sig3(x: f64) -> String {
+        let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+        let text = format!("{x:.digits$}");
+        if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            text
+        }
+    }
     let a = v.abs();
     if a < 1e-9 {
         "0".into()
-    } else if !(1e-2..1e5).contains(&a) {
-        format!("{v:.0e}")
-    } else if a >= 100.0 || a.fract() == 0.0 {
-        format!("{v:.0}")
+    } else if a >= 1e7 {
+        format!("{}M", sig3(v / 1e6))
+    } else if a >= 1e4 {
+        format!("{}k", sig3(v / 1e3))
+    } else if a < 1e-3 {
+        format!("{v:.1e}")
     } else {
-        format!("{v:.2}")
+        sig3(v)
     }
 }
 
