@@ -1,7 +1,8 @@
 //! PNG plots of `metrics.csv`: `train.png` for one run (return and losses
 //! against environment steps), and the paper's Figure 2 for a comparison
-//! (`reward.png`, `loss.png`: per algorithm the mean across seeds, with the
-//! band from the lowest to the highest seed).
+//! (`reward.png`; `loss.png`: critic loss, and OPGD's orthogonality
+//! residual; per algorithm the mean across seeds, with the band from the
+//! lowest to the highest seed).
 //!
 //! Labels use a TrueType font read at run time (Debian's fonts-dejavu-core,
 //! which `make` installs, or the file named by `OPGD_PLOT_FONT`), so no font
@@ -273,8 +274,14 @@ pub fn figure2(runs: &[(Algo, Vec<Episode>)], steps: u64, out: &Path) -> Result<
     figure(&loss, 2, |areas| {
         let critic = curves(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
         panel(&areas[0], "critic loss (log scale)", "mean per episode", &critic, true, x_max)?;
-        let actor = curves(&|e| (e.critic_loss > 0.0).then_some(e.actor_loss));
-        panel(&areas[1], "actor loss", "mean per episode", &actor, false, x_max)
+        // The actors' own losses are not comparable (-Q for DDPG and TD3, a
+        // product with f_grad for OPGD); OPGD's loss curve in the paper's
+        // Figure 2 is its orthogonality residual.
+        let residual: Vec<Curve> = curves(&|e| (e.orth_residual > 0.0).then_some(e.orth_residual))
+            .into_iter()
+            .filter(|c| !c.points.is_empty())
+            .collect();
+        panel(&areas[1], "OPGD orthogonality residual (log scale)", "mean per episode", &residual, true, x_max)
     })
     .with_context(|| format!("plotting {}", loss.display()))
 }
