@@ -45,6 +45,27 @@ fn reference_controller_through_the_robot_matches_the_capture() {
         let len = scr::emit_sensors(&s, &mut buf).unwrap();
         assert_eq!(&buf[..len], &m[..], "message {n}: number style");
     }
+    // Before the green light the car stands where the capture's stood: the
+    // rangefinders agree to the centimetre. Focus readings come at the same
+    // ticks all race long (the previous tick's request, the cooldown).
+    let theirs_s: Vec<runtime::Sensors> = capture.iter().filter_map(|l| scr::parse_sensors(l.as_bytes()).ok()).collect();
+    let ours_s: Vec<runtime::Sensors> = ours.iter().map(|m| scr::parse_sensors(m).unwrap()).collect();
+    for (n, (o, t)) in ours_s.iter().zip(&theirs_s).take_while(|(_, t)| t.cur_lap_time < 0.0).enumerate() {
+        for (k, (a, b)) in o.track.iter().zip(&t.track).enumerate() {
+            assert!((a - b).abs() <= 0.01, "prestart message {n} beam {k}: {a} vs TORCS {b}");
+        }
+    }
+    let focus_ticks = |s: &[runtime::Sensors]| -> Vec<usize> { s.iter().enumerate().filter(|(_, s)| s.focus[0] >= 0.0).map(|(i, _)| i).collect() };
+    let (mine_f, theirs_f) = (focus_ticks(&ours_s), focus_ticks(&theirs_s));
+    let common = mine_f.len().min(theirs_f.len());
+    assert!(common > 100, "focus readings: {} and {}", mine_f.len(), theirs_f.len());
+    // The cooldown is 1 s of race time; exactly where a reading falls when
+    // the gap is 1.000 s depends on the original's rounding, so a reading
+    // may come a tick later there: allow that, never a drift.
+    let worst = (0..common).map(|k| mine_f[k].abs_diff(theirs_f[k])).max().unwrap();
+    eprintln!("focus: {} readings here, {} in the capture, worst offset {worst} ticks", mine_f.len(), theirs_f.len());
+    assert!(worst <= 1, "focus readings here {mine_f:?}, in the capture {theirs_f:?}");
+
     // The same controller in the same TORCS: the same race as the capture.
     let laps = |stream: Vec<runtime::Sensors>| {
         let mut laps: Vec<f32> = stream.iter().map(|s| s.last_lap_time).filter(|&t| t > 0.0).collect();

@@ -50,8 +50,9 @@ const int BEAMS = 19;
 const int FOCUS_BEAMS = 5;
 const int SECTORS = 36;
 const double RANGE = 200.0;
-/* Seconds between two focus readings (measured in the real captures). */
-const double FOCUS_COOLDOWN = 0.92;
+/* Race time between two focus readings: the captures read focus every 50
+ * ticks of 0.02 s, or every 46 when TORCS's ticks run 11 physics steps. */
+const double FOCUS_COOLDOWN = 1.0;
 
 struct Action {
     double accel = 0, brake = 0, steer = 0, clutch = 0;
@@ -66,7 +67,8 @@ struct Client {
     float angles[BEAMS];
     Action last;
     int focus_request = 360; /* none yet */
-    double last_focus = -1e9;
+    /* The first reading comes at the green light (race time 0). */
+    double last_focus = -FOCUS_COOLDOWN;
     /* distRaced as the SCR server reports it: the distance driven along
      * the track since the first message (0 on the grid), not TORCS's. */
     double dist_raced = 0, prev_from_start = -1;
@@ -235,7 +237,7 @@ std::string sensors(int index, tCarElt *car, tSituation *s) {
     }
     /* Focus: the previous tick's request, at most once per cooldown. */
     for (int i = 0; i < FOCUS_BEAMS; i++) focus[i] = -1.0;
-    if (on_track && c.focus_request >= -90 && c.focus_request <= 90 && s->currentTime - c.last_focus >= FOCUS_COOLDOWN) {
+    if (on_track && c.focus_request >= -90 && c.focus_request <= 90 && s->currentTime - c.last_focus > FOCUS_COOLDOWN) {
         for (int i = 0; i < FOCUS_BEAMS; i++) {
             double a = (c.focus_request + i - 2) * M_PI / 180.0;
             focus[i] = beam(seg, car->_pos_X, car->_pos_Y, car->_yaw - a);
