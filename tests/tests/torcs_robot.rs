@@ -1,7 +1,7 @@
 //! The project's SCR robot in real TORCS 1.3.7 (`make torcs`): its messages
 //! have the real server's structure and number style, the reference
-//! controller of the capture drives the same race through it, and the bot's
-//! built-in driver completes a lap of g-track-1.
+//! controller of the capture drives the same race through it, and two cars
+//! of the bot's built-in driver complete a lap of g-track-1.
 
 use runtime::scr;
 use sim::reference::ReferenceDriver;
@@ -86,11 +86,14 @@ fn built_in_driver_laps_g_track_1() {
     if !torcs::available("built_in_driver_laps_g_track_1") {
         return;
     }
-    let out = torcs::race(&["--track", "g-track-1", "--laps", "1", "--port", "3111", "--json"]);
+    // Two SCR cars of the one module, each on its own port and bot.
+    let out = torcs::race(&["--track", "g-track-1", "--laps", "1", "--port", "3111", "--scr-cars", "2", "--json"]);
     assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     eprintln!("{text}");
-    let scr_row = text.split("\"name\": \"scr 0\"").nth(1).expect("the SCR car in the results");
-    assert!(scr_row.contains("\"laps\": 1,"), "one lap completed: {text}");
+    for car in ["scr 0", "scr 1"] {
+        let row = text.split(&format!("\"name\": \"{car}\"")).nth(1).unwrap_or_else(|| panic!("{car} in the results: {text}"));
+        let row = &row[..row.find('}').unwrap()];
+        assert!(row.contains("\"laps\": 1,"), "{car} completes the lap: {row}");
+    }
 }
-
