@@ -2,7 +2,8 @@
 # The same driver in real TORCS (through the project's SCR robot) and in the
 # embedded simulator (`sim serve`), on the same tracks: the sim-to-TORCS gap.
 #   scripts/sim_vs_torcs.sh [MODEL] [TRACKS]     (default tracks: g-track-1,e-track-4,forza)
-# Without MODEL the bot's built-in driver drives. Each TORCS race also runs
+# Without MODEL the bot's built-in driver drives; `{track}` in MODEL is
+# replaced by each track's name (one model per track). Each TORCS race also runs
 # berniw and inferno (car1-trb1) for their best laps; laps: 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,11 +11,11 @@ MODEL="${1:-}"
 TRACKS="${2:-g-track-1,e-track-4,forza}"
 cargo build -q -p sim -p bot
 torcs/build.sh >/dev/null
-model_args=()
-[ -n "$MODEL" ] && model_args=(--model "$MODEL")
 echo "driver: ${MODEL:-built-in}"
 printf '%-12s %-10s %5s %10s %10s %8s\n' track where laps "best lap" "total" damage
 for track in ${TRACKS//,/ }; do
+  model_args=()
+  [ -n "$MODEL" ] && model_args=(--model "${MODEL//\{track\}/$track}")
   torcs/race --track "$track" --laps 3 --opponents berniw,inferno --port 3401 --json "${model_args[@]}" > /tmp/opgd-torcs-race.json
   python3 - "$track" /tmp/opgd-torcs-race.json <<'PY'
 import json, sys
