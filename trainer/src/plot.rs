@@ -111,15 +111,18 @@ fn short(v: f64) -> String {
     }
 }
 
-/// Draws one panel: the curves against environment steps `0..x_max`.
+/// Draws one panel: the curves against environment steps `0..x_max`, on a
+/// log axis when `log` and the values span more than a decade.
 fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, curves: &[Curve], log: bool, x_max: f64) -> Result<()> {
     let draw_err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {title}: {e}");
+    let log = log && y_range(curves, true).is_some_and(|r| r.end / r.start > 10.0 + 1e-9);
     let Some(y) = y_range(curves, log) else {
         area.titled(&format!("{title}: no data"), (FONT, 20)).map_err(draw_err)?;
         return Ok(());
     };
+    let title = if log { format!("{title} (log scale)") } else { title.to_string() };
     let mut builder = ChartBuilder::on(area);
-    builder.caption(title, (FONT, 20)).margin(12).x_label_area_size(36).y_label_area_size(72);
+    builder.caption(&title, (FONT, 20)).margin(12).x_label_area_size(36).y_label_area_size(72);
     let x = 0.0..x_max.max(1.0);
     // The two axis kinds are different types: one generic body for both.
     macro_rules! body {
@@ -217,12 +220,12 @@ pub fn train_png(episodes: &[Episode], title: &str, path: &Path) -> Result<()> {
         panel(&areas[0], &format!("{title}: episode return"), "return", &[raw, curve("10-episode mean", color, smooth)], false, x_max)?;
         let trained: Vec<Episode> = episodes.iter().filter(|e| e.critic_loss > 0.0).cloned().collect();
         let critic = curve("critic (TD) loss", color, series(&trained, |e| e.critic_loss));
-        panel(&areas[1], "critic loss (log scale)", "mean per episode", &[critic], true, x_max)?;
+        panel(&areas[1], "critic loss", "mean per episode", &[critic], true, x_max)?;
         let actor = curve("actor loss", color, series(&trained, |e| e.actor_loss));
         panel(&areas[2], "actor loss", "mean per episode", &[actor], false, x_max)?;
         if has_residual {
             let orth = curve("f_grad residual", color, series(&trained, |e| e.orth_residual));
-            panel(&areas[3], "OPGD orthogonality residual (log scale)", "mean per episode", &[orth], true, x_max)?;
+            panel(&areas[3], "OPGD orthogonality residual", "mean per episode", &[orth], true, x_max)?;
         }
         Ok(())
     })
@@ -273,7 +276,7 @@ pub fn figure2(runs: &[(Algo, Vec<Episode>)], steps: u64, out: &Path) -> Result<
     let loss = out.join("loss.png");
     figure(&loss, 2, |areas| {
         let critic = curves(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
-        panel(&areas[0], "critic loss (log scale)", "mean per episode", &critic, true, x_max)?;
+        panel(&areas[0], "critic loss", "mean per episode", &critic, true, x_max)?;
         // The actors' own losses are not comparable (-Q for DDPG and TD3, a
         // product with f_grad for OPGD); OPGD's loss curve in the paper's
         // Figure 2 is its orthogonality residual.
@@ -281,7 +284,7 @@ pub fn figure2(runs: &[(Algo, Vec<Episode>)], steps: u64, out: &Path) -> Result<
             .into_iter()
             .filter(|c| !c.points.is_empty())
             .collect();
-        panel(&areas[1], "OPGD orthogonality residual (log scale)", "mean per episode", &residual, true, x_max)
+        panel(&areas[1], "OPGD orthogonality residual", "mean per episode", &residual, true, x_max)
     })
     .with_context(|| format!("plotting {}", loss.display()))
 }
