@@ -83,6 +83,23 @@ long env_long(const char *name, long fallback) {
     return v && *v ? strtol(v, nullptr, 10) : fallback;
 }
 
+/* The environment's settings, read once when TORCS loads the module. */
+struct Settings {
+    long base_port = 3001, timeout_us = 10000, identify_timeout_s = 0;
+    bool noisy = false;
+    unsigned long seed = 0;
+};
+Settings settings;
+
+void load_settings() {
+    settings.base_port = env_long("SCR_BASE_PORT", 3001);
+    settings.timeout_us = env_long("SCR_TIMEOUT_US", 10000);
+    settings.identify_timeout_s = env_long("SCR_IDENTIFY_TIMEOUT_S", 0);
+    settings.noisy = env_long("SCR_NOISY", 0) != 0;
+    settings.seed = (unsigned long)env_long("SCR_SEED", 0);
+    noise_rng.seed(settings.seed);
+}
+
 double wrap_pi(double a) {
     while (a > M_PI) a -= 2 * M_PI;
     while (a < -M_PI) a += 2 * M_PI;
@@ -227,7 +244,7 @@ std::string sensors(int index, tCarElt *car, tSituation *s) {
     double track_pos = p.toMiddle / (seg->width / 2);
     bool on_track = fabs(track_pos) <= 1.0;
     double angle = wrap_pi(RtTrackSideTgAngleL(&p) - car->_yaw);
-    bool noisy = env_long("SCR_NOISY", 0) != 0;
+    bool noisy = settings.noisy;
     std::normal_distribution<double> n_track(1.0, 0.1), n_opp(1.0, 0.02), n_focus(1.0, 0.01);
 
     double track[BEAMS], focus[FOCUS_BEAMS], opponents[SECTORS];
@@ -364,10 +381,21 @@ void read_angles(Client &c, const char *msg) {
         for (int i = 0; i < BEAMS; i++) c.angles[i] = -90.0f + 10.0f * i;
 }
 
+/* An init (`SCR...`) from `from`: the client's address and beam angles,
+ * answered `***identified***`. False for any other datagram. */
+bool accept_init(Client &c, const char *msg, const sockaddr_in &from) {
+    if (strncmp(msg, "SCR", 3) != 0) return false;
+    c.peer = from;
+    read_angles(c, msg);
+    c.identified = true;
+    send_to(c, "***identified***");
+    return true;
+}
+
 void identify(int index) {
     Client &c = clients[index];
-    int port = (int)env_long("SCR_BASE_PORT", 3001) + index;
-    long give_up = env_long("SCR_IDENTIFY_TIMEOUT_S", 0);
+    int port = (int)settings.base_port + index;
+    long give_up = settings.identify_timeout_s;
     c = Client();
     c.sock = socket(AF_INET, SOCK_DGRAM, 0);
     int one = 1;
@@ -385,11 +413,7 @@ void identify(int index) {
     char buf[4096];
     for (long waited = 0; give_up == 0 || waited < give_up; waited++) {
         sockaddr_in from{};
-        if (receive(c, buf, sizeof buf, 1000000, &from) >= 3 && strncmp(buf, "SCR", 3) == 0) {
-            c.peer = from;
-            read_angles(c, buf);
-            c.identified = true;
-            send_to(c, "***identified***");
+        if (receive(c, buf, sizeof buf, 1000000, &from) >= 3 && accept_init(c, buf, from)) {
             printf("scr %d: client identified on port %d\n", index, port);
             fflush(stdout);
             return;
@@ -406,10 +430,7 @@ void new_track(int, tTrack *track, void *, void **settings, tSituation *) {
     *settings = nullptr; /* the car's own setup */
 }
 
-void new_race(int index, tCarElt *, tSituation *) {
-    noise_rng.seed((unsigned long)env_long("SCR_SEED", 0) + index);
-    identify(index);
-}
+void new_race(int index, tCarElt *, tSituation *) { identify(index); }
 
 void drive(int index, tCarElt *car, tSituation *s) {
     Client &c = clients[index];
@@ -421,14 +442,8 @@ void drive(int index, tCarElt *car, tSituation *s) {
     char buf[4096];
     sockaddr_in from{};
     Action a = c.last;
-    if (receive(c, buf, sizeof buf, env_long("SCR_TIMEOUT_US", 10000), &from) > 0) {
-        if (strncmp(buf, "SCR", 3) == 0) { /* a client re-identifying */
-            c.peer = from;
-            read_angles(c, buf);
-            send_to(c, "***identified***");
-        } else {
-            a = parse_action(buf);
-        }
+    if (receive(c, buf, sizeof buf, settings.timeout_us, &from) > 0) {
+        if (!accept_init(c, buf, from)) a = parse_action(buf); /* else a client re-identifying */
     } else {
         printf("Timeout for client answer\n");
     }
@@ -481,11 +496,12 @@ int init_robot(int index, void *pt) {
 
 /* The module's entry point: TORCS looks it up by the module's name. */
 extern "C" int scr(tModInfo *info) {
+    load_settings();
     memset(info, 0, MAX_MOD_ITF * sizeof(tModInfo));
     for (int i = 0; i < MAX_CARS; i++) {
         char name[32], desc[64];
         snprintf(name, sizeof name, "scr %d", i);
-        snprintf(desc, sizeof desc, "SCR server on port %ld", env_long("SCR_BASE_PORT", 3001) + i);
+        snprintf(desc, sizeof desc, "SCR server on port %ld", settings.base_port + i);
         /* TORCS frees both when it unloads the module */
         info[i].name = strdup(name);
         info[i].desc = strdup(desc);
