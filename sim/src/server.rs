@@ -220,15 +220,18 @@ impl FinishLine {
         FinishLine { at_leader_finish: None, results: vec![None; cars] }
     }
 
+    /// Called every tick: allocates only at the leader's finish and at each
+    /// car's own.
     fn update(&mut self, session: &Session, laps: u32) {
-        let now: Vec<u32> = (0..self.results.len()).map(|i| session.laps(i)).collect();
-        if self.at_leader_finish.is_none() && now.iter().any(|&l| l >= laps) {
-            self.at_leader_finish = Some(now.clone());
+        let cars = 0..self.results.len();
+        if self.at_leader_finish.is_none() && cars.clone().any(|i| session.laps(i) >= laps) {
+            self.at_leader_finish = Some(cars.clone().map(|i| session.laps(i)).collect());
         }
         let Some(at_finish) = &self.at_leader_finish else { return };
         let lap_limit = 84.5 + session.track().length / 10.0;
         for (i, slot) in self.results.iter_mut().enumerate() {
-            if slot.is_none() && (now[i] >= laps || now[i] > at_finish[i] || session.cur_lap_time(i) > lap_limit) {
+            let now = session.laps(i);
+            if slot.is_none() && (now >= laps || now > at_finish[i] || session.cur_lap_time(i) > lap_limit) {
                 *slot = Some(session.results()[i].clone());
             }
         }

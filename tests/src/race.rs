@@ -33,19 +33,24 @@ pub fn start_server(track: &str, laps: u32, cars: usize) -> (Vec<u16>, thread::J
     (ports, handle)
 }
 
+/// A client of a server on a loopback port, with the default fan; it waits
+/// up to `connect` to identify and `idle` for each message.
+pub fn loopback_client(port: u16, connect: Duration, idle: Duration) -> ClientConfig {
+    ClientConfig {
+        server: SocketAddr::from(([127, 0, 0, 1], port)),
+        init: Init::scr(SCR_FAN),
+        max_ticks: None,
+        budget_us: 1000,
+        strict: false,
+        connect_timeout: Some(connect),
+        idle_timeout: idle,
+    }
+}
+
 /// A bot with the built-in controller on a loopback port.
 pub fn drive(port: u16) -> thread::JoinHandle<Summary> {
     thread::spawn(move || {
-        let server: SocketAddr = ([127, 0, 0, 1], port).into();
-        let config = ClientConfig {
-            server,
-            init: Init::scr(SCR_FAN),
-            max_ticks: None,
-            budget_us: 1000,
-            strict: false,
-            connect_timeout: Some(Duration::from_secs(20)),
-            idle_timeout: Duration::from_secs(20),
-        };
+        let config = loopback_client(port, Duration::from_secs(20), Duration::from_secs(20));
         let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
         Client::connect(config).expect("socket").run(&mut driver).expect("bot runs")
     })

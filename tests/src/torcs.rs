@@ -2,14 +2,13 @@
 //! `make torcs`): for tests that need the real thing.
 
 use std::{
-    net::SocketAddr,
     path::PathBuf,
     process::{Command, Output},
     time::Duration,
 };
 
-use bot::{Client, ClientConfig};
-use runtime::scr::{self, Init};
+use bot::Client;
+use runtime::scr;
 
 /// The repository's root.
 pub fn root() -> PathBuf {
@@ -47,16 +46,8 @@ pub fn race_for_client(track: &str, laps: u32, port: u16) -> std::thread::JoinHa
 /// Drives with `act` until `***shutdown***`, returning every sensor
 /// datagram as received (NUL included).
 pub fn record(port: u16, mut act: impl FnMut(&runtime::Sensors) -> runtime::Action) -> Vec<Vec<u8>> {
-    let server: SocketAddr = ([127, 0, 0, 1], port).into();
-    let config = ClientConfig {
-        server,
-        init: Init::scr(sim::session::SCR_FAN),
-        max_ticks: None,
-        budget_us: 1000,
-        strict: false,
-        connect_timeout: Some(Duration::from_secs(60)),
-        idle_timeout: Duration::from_secs(30),
-    };
+    // TORCS takes a moment to load; then it answers every 20 ms of race time.
+    let config = crate::race::loopback_client(port, Duration::from_secs(60), Duration::from_secs(30));
     let mut client = Client::connect(config).expect("socket");
     client.identify().expect("the robot identifies the client");
     let mut messages = Vec::new();

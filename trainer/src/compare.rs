@@ -135,13 +135,9 @@ pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
     for entry in entries {
         let name = entry.file_name().to_string_lossy().to_string();
         let algo = name.split("__").nth(1).and_then(|a| <Algo as clap::ValueEnum>::from_str(a, true).ok());
-        let metrics_path = entry.path().join("metrics.csv");
-        if let (Some(algo), true) = (algo, metrics_path.is_file()) {
-            let episodes = metrics::read(&metrics_path)?;
-            let png = entry.path().join("train.png");
-            plot::train_png(&episodes, &name, &png)?;
-            written.push(png);
-            runs.push((algo, episodes));
+        if let (Some(algo), true) = (algo, entry.path().join("metrics.csv").is_file()) {
+            runs.push((algo, plot::run_png(&entry.path())?));
+            written.push(entry.path().join("train.png"));
         }
     }
     anyhow::ensure!(!runs.is_empty(), "{}: no TRACK__ALGO__SEED run folders with a metrics.csv", dir.display());

@@ -251,12 +251,9 @@ fn run() -> Result<()> {
             Ok(())
         }
         Command::Plot { dir } => {
-            let metrics_path = dir.join("metrics.csv");
-            let written = if metrics_path.is_file() {
-                let png = dir.join("train.png");
-                let title = dir.file_name().map_or("run".into(), |n| n.to_string_lossy().to_string());
-                trainer::plot::train_png(&trainer::metrics::read(&metrics_path)?, &title, &png)?;
-                vec![png]
+            let written = if dir.join("metrics.csv").is_file() {
+                trainer::plot::run_png(&dir)?;
+                vec![dir.join("train.png")]
             } else {
                 trainer::compare::replot(&dir)?
             };

@@ -232,6 +232,15 @@ pub fn train_png(episodes: &[Episode], title: &str, path: &Path) -> Result<()> {
     .with_context(|| format!("plotting {}", path.display()))
 }
 
+/// Redraws `RUN/train.png` from `RUN/metrics.csv`, titled with the folder's
+/// name; returns the episodes it read.
+pub fn run_png(run: &Path) -> Result<Vec<Episode>> {
+    let episodes = crate::metrics::read(&run.join("metrics.csv"))?;
+    let title = run.file_name().map_or("run".into(), |n| n.to_string_lossy().to_string());
+    train_png(&episodes, &title, &run.join("train.png"))?;
+    Ok(episodes)
+}
+
 /// Per algorithm, the mean across seeds of `value` in each step bin, with
 /// the lowest and highest seed as its band.
 fn across_seeds(runs: &[(Algo, Vec<Episode>)], algo: Algo, steps: u64, value: &dyn Fn(&Episode) -> Option<f64>) -> Curve {
