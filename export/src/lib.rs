@@ -45,7 +45,7 @@ mod read;
 #[cfg(feature = "std")]
 mod write;
 
-pub use read::{load, weights_needed, LoadError, LoadedModel, LoadedNetwork};
+pub use read::{load, load_with, weights_needed, LoadError, LoadedModel, LoadedNetwork};
 #[cfg(feature = "std")]
 pub use write::{encode, encode_unchecked, Layer, ModelFile, Network, WriteError};
 
@@ -101,6 +101,18 @@ impl LayerShape {
     pub fn param_count(&self) -> usize {
         self.inputs as usize * self.outputs as usize + self.outputs as usize
     }
+}
+
+/// How [`load_with`] lays each layer's `W` (`outputs x inputs`) out in the
+/// buffer. The file itself is always row-major.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WeightLayout {
+    /// Row after row: torch's `Linear.weight`, the file's own order.
+    #[default]
+    RowMajor,
+    /// Column after column: the weights of one input are contiguous, so a
+    /// matrix-vector product can skip the inputs that are zero.
+    ColumnMajor,
 }
 
 /// Which network of the agent a block of weights is.

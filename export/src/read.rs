@@ -7,7 +7,7 @@ use serde::de::{self, DeserializeSeed, SeqAccess, Visitor};
 
 use crate::{
     Header, LayerShape, Role, CRC, CRC_LEN, FORMAT_VERSION, MAGIC, MAX_LAYERS, MAX_REFINE_STEPS,
-    MAX_WIDTH, PREFIX_LEN,
+    MAX_WIDTH, PREFIX_LEN, WeightLayout,
 };
 
 /// Why a model file could not be loaded. Checked in this order, so a cut-off
@@ -145,6 +145,8 @@ pub struct LoadedNetwork {
     pub offset: usize,
     /// Number of `f32` (all layers: weights then bias, layer after layer).
     pub len: usize,
+    /// How each `W` lies in the buffer.
+    pub layout: WeightLayout,
 }
 
 impl LoadedNetwork {
@@ -197,18 +199,24 @@ pub fn weights_needed(bytes: &[u8]) -> Result<usize, LoadError> {
 /// (network after network, layer after layer, `W` row-major then `b`).
 /// Allocates nothing; every bad file is a [`LoadError`].
 pub fn load<'a>(bytes: &'a [u8], weights: &mut [f32]) -> Result<LoadedModel<'a>, LoadError> {
+    load_with(bytes, weights, WeightLayout::RowMajor)
+}
+
+/// [`load`] with each layer's `W` written in the given layout (`b` follows
+/// it as before; offsets and lengths are the same in both layouts).
+pub fn load_with<'a>(bytes: &'a [u8], weights: &mut [f32], layout: WeightLayout) -> Result<LoadedModel<'a>, LoadError> {
     // A counting pass first, so a short buffer is refused before any write and
     // the error says exactly how much is needed.
     let needed = weights_needed(bytes)?;
     if weights.len() < needed {
         return Err(LoadError::BufferTooSmall { needed });
     }
-    decode(bytes, Sink::Buffer(weights))
+    decode(bytes, Sink::Buffer(weights, layout))
 }
 
 enum Sink<'w> {
     Count,
-    Buffer(&'w mut [f32]),
+    Buffer(&'w mut [f32], WeightLayout),
 }
 
 fn decode<'a>(bytes: &'a [u8], mut sink: Sink<'_>) -> Result<LoadedModel<'a>, LoadError> {
@@ -367,6 +375,10 @@ impl<'de> Visitor<'de> for NetworkSeed<'_, '_, '_> {
             n_layers: 0,
             offset,
             len: 0,
+            layout: match state.sink {
+                Sink::Buffer(_, layout) => *layout,
+                Sink::Count => WeightLayout::RowMajor,
+            },
         };
         match seq.next_element_seed(LayersSeed { state, net: &mut net })? {
             Some(()) => {}
@@ -453,9 +465,9 @@ impl<'de> Visitor<'de> for LayerSeed<'_, '_, '_> {
         if self.previous_outputs.is_some_and(|p| p != shape.inputs) {
             return Err(state.fail(LoadError::ShapeMismatch { role, layer }));
         }
-        let weights = shape.inputs as usize * shape.outputs as usize;
-        for expected in [weights, shape.outputs as usize] {
-            let values = ValuesSeed { state: &mut *state, role, layer, expected };
+        let (inputs, outputs) = (shape.inputs as usize, shape.outputs as usize);
+        for (expected, matrix) in [(inputs * outputs, Some((outputs, inputs))), (outputs, None)] {
+            let values = ValuesSeed { state: &mut *state, role, layer, expected, matrix };
             match seq.next_element_seed(values)? {
                 Some(()) => {}
                 None => return Err(state.fail(LoadError::Malformed)),
@@ -465,12 +477,14 @@ impl<'de> Visitor<'de> for LayerSeed<'_, '_, '_> {
     }
 }
 
-/// A `seq<f32>` of known length, written at the cursor.
+/// A `seq<f32>` of known length, written at the cursor; a weight matrix
+/// (`Some((rows, columns))`, row-major in the file) in the sink's layout.
 struct ValuesSeed<'x, 's, 'w> {
     state: &'x mut State<'s, 'w>,
     role: Role,
     layer: usize,
     expected: usize,
+    matrix: Option<(usize, usize)>,
 }
 
 impl<'de> DeserializeSeed<'de> for ValuesSeed<'_, '_, '_> {
@@ -486,26 +500,35 @@ impl<'de> Visitor<'de> for ValuesSeed<'_, '_, '_> {
         f.write_str("a sequence of f32")
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
-        let Self { state, role, layer, expected } = self;
+        let Self { state, role, layer, expected, matrix } = self;
         let actual = seq.size_hint().unwrap_or(0);
         if actual != expected {
             return Err(state.fail(LoadError::LengthMismatch { role, layer, expected, actual }));
         }
         let start = state.cursor;
         let end = start + expected;
-        if let Sink::Buffer(buf) = state.sink {
+        if let Sink::Buffer(buf, _) = state.sink {
             if buf.len() < end {
                 // `load` sized the buffer already; this only guards the index.
                 return Err(state.fail(LoadError::BufferTooSmall { needed: end }));
             }
         }
-        for i in start..end {
+        // Where the k-th value of the file goes, relative to `start`.
+        let transpose = match (&state.sink, matrix) {
+            (Sink::Buffer(_, WeightLayout::ColumnMajor), Some((rows, columns))) => Some((rows, columns)),
+            _ => None,
+        };
+        for k in 0..expected {
             let v: f32 = match seq.next_element()? {
                 Some(v) => v,
                 None => return Err(state.fail(LoadError::Malformed)),
             };
-            if let Sink::Buffer(buf) = state.sink {
-                buf[i] = v;
+            if let Sink::Buffer(buf, _) = state.sink {
+                let at = match transpose {
+                    Some((rows, columns)) => (k % columns) * rows + k / columns,
+                    None => k,
+                };
+                buf[start + at] = v;
             }
         }
         state.cursor = end;

@@ -44,6 +44,34 @@ fn round_trip_keeps_header_shapes_and_weights() {
 }
 
 #[test]
+fn column_major_load_transposes_each_weight_matrix_and_keeps_biases() {
+    let net = policy();
+    let bytes = encode(&ModelFile { header: Header::default(), networks: vec![net.clone()] }).unwrap();
+    let needed = weights_needed(&bytes).unwrap();
+    let (mut rows, mut cols) = (vec![f32::NAN; needed], vec![f32::NAN; needed]);
+    let by_rows = load(&bytes, &mut rows).unwrap();
+    let by_cols = load_with(&bytes, &mut cols, WeightLayout::ColumnMajor).unwrap();
+    assert_eq!(by_rows.header, by_cols.header);
+    let (r, c) = (by_rows.policy(), by_cols.policy());
+    assert_eq!((r.layers(), r.offset, r.len), (c.layers(), c.offset, c.len), "the layout moves no offset");
+    assert_eq!((r.layout, c.layout), (WeightLayout::RowMajor, WeightLayout::ColumnMajor));
+    let mut offset = 0;
+    for layer in &net.layers {
+        let (n_in, n_out) = (layer.shape.inputs as usize, layer.shape.outputs as usize);
+        for o in 0..n_out {
+            for i in 0..n_in {
+                assert_eq!(rows[offset + o * n_in + i], layer.weights[o * n_in + i]);
+                assert_eq!(cols[offset + i * n_out + o], layer.weights[o * n_in + i]);
+            }
+        }
+        offset += n_in * n_out;
+        assert_eq!(&cols[offset..offset + n_out], &layer.bias[..]);
+        offset += n_out;
+    }
+    assert_eq!(offset, needed);
+}
+
+#[test]
 fn every_truncation_is_truncated() {
     let bytes = good();
     for cut in 0..bytes.len() {

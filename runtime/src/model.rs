@@ -60,7 +60,7 @@ impl<'a> Model<'a> {
     /// Loads `bytes` into `weights` (see `export::weights_needed` for its
     /// size) and checks the networks fit ObsSpec v1.
     pub fn load(bytes: &'a [u8], weights: &'a mut [f32]) -> Result<Model<'a>, ModelError> {
-        let loaded = export::load(bytes, weights)?;
+        let loaded = export::load_with(bytes, weights, crate::policy::LAYOUT)?;
         if loaded.header.obs_spec_version != OBS_SPEC_VERSION {
             return Err(ModelError::ObsSpec(loaded.header.obs_spec_version));
         }

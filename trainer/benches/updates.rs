@@ -1,15 +1,22 @@
 //! Updates per second for each algorithm (batch 32 and 256, 300-600
 //! networks, one CPU thread), and the runtime's forward next to tch's
 //! batch-1 forward of the same exported policy, measured in the same run.
+//! `OPGD_BENCH_FORWARD_ONLY=1` skips the updates.
 
 use std::{hint::black_box, time::Instant};
 
-use runtime::{obs::OBS_DIM, policy::Scratch, Model};
+use export::Activation;
+use runtime::{
+    obs::{self, OBS_DIM},
+    policy::{Backend, Scratch},
+    Model,
+};
 use sim::rng::Rng;
-use tch::Device;
+use tch::{Device, Kind, Tensor};
 use trainer::{
     agent::{Agent, AgentConfig},
     ddpg::Ddpg,
+    nets::Mlp,
     opgd::Opgd,
     replay::Replay,
     td3::Td3,
@@ -30,6 +37,13 @@ fn filled_replay() -> Replay {
 fn main() {
     tch::set_num_threads(1);
     tch::manual_seed(0);
+    if std::env::var_os("OPGD_BENCH_FORWARD_ONLY").is_none() {
+        updates_per_second();
+    }
+    forward_race();
+}
+
+fn updates_per_second() {
     let replay = filled_replay();
     println!("updates per second (one CPU thread, 300-600 networks):");
     println!("{:<6} {:>10} {:>10}", "algo", "batch 32", "batch 256");
@@ -57,7 +71,15 @@ fn main() {
         println!("{:<6} {:>10.0} {:>10.0}", name, row[0], row[1]);
     }
 
-    // The runtime's forward against tch's on the same exported policy.
+}
+
+/// The exported policy the forward race runs: `OPGD_BENCH_MODEL` (say a
+/// trained `runs/demo/policy.model`) or a freshly initialised OPGD agent's.
+fn bench_model() -> (Vec<u8>, String) {
+    if let Some(path) = std::env::var_os("OPGD_BENCH_MODEL") {
+        let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("OPGD_BENCH_MODEL {}: {e}", path.to_string_lossy()));
+        return (bytes, path.to_string_lossy().into_owned());
+    }
     let agent = Opgd::new(AgentConfig::default(), Device::Cpu);
     let config = trainer::train::TrainConfig {
         algo: trainer::train::Algo::Opgd,
@@ -74,30 +96,85 @@ fn main() {
         imitation_steps: 0,
         eval_every: 0,
     };
-    let bytes = trainer::train::model_file(&agent, &config, 0, "bench").unwrap();
-    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
-    let model = Model::load(&bytes, &mut weights).unwrap();
-    let obs = [0.1f32; OBS_DIM];
+    (trainer::train::model_file(&agent, &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())
+}
+
+/// The runtime's forward (its default backend, and faer's dense product)
+/// against tch's batch-1 forward of the same exported policy, on 1000
+/// observations recorded in TORCS; rounds interleave so that both see the
+/// same machine load.
+fn forward_race() {
+    let (bytes, what) = bench_model();
+    let needed = export::weights_needed(&bytes).unwrap();
+    let mut columns = vec![0.0; needed];
+    let model = Model::load(&bytes, &mut columns).unwrap();
+    let mut rows = vec![0.0; needed];
+    let loaded = export::load(&bytes, &mut rows).unwrap();
+    let policy = loaded.policy();
+    let widths: Vec<i64> =
+        std::iter::once(policy.inputs() as i64).chain(policy.layers().iter().map(|l| l.outputs as i64)).collect();
+    let mut actor = Mlp::new(&widths, Activation::SteerPedals, Device::Cpu);
+    actor.load_export(policy, &rows).unwrap();
+
+    let observations: Vec<[f32; OBS_DIM]> = tests::torcs_trace("g-track-1.scr-trace.gz")
+        .iter()
+        .filter_map(|l| l.strip_prefix("S "))
+        .filter_map(|b| runtime::scr::parse_sensors(b.as_bytes()).ok())
+        .step_by(7)
+        .take(1000)
+        .map(|s| obs::encode(&s))
+        .collect();
+    let flat: Vec<f32> = observations.iter().flatten().copied().collect();
+    let x = Tensor::from_slice(&flat).view([observations.len() as i64, OBS_DIM as i64]);
+    let (w1, b1) = &actor.layers[0];
+    let zeros = tch::no_grad(|| (x.matmul(&w1.tr()) + b1).relu().eq(0.0).to_kind(Kind::Float).mean(Kind::Float));
+    let zeros = f64::try_from(zeros).unwrap();
+
     let mut scratch = Scratch::default();
-    let n = 5000;
-    let time = |f: &mut dyn FnMut()| {
-        for _ in 0..200 {
-            f();
-        }
+    let dense = model.with_backend(Backend::Faer);
+    let mut worst = 0.0f32;
+    for o in &observations {
+        let a = model.policy_action(o, &mut scratch);
+        let t = actor.forward_one(o, Device::Cpu);
+        worst = (0..3).map(|k| (a[k] - t[k]).abs()).fold(worst, f32::max);
+    }
+    assert!(worst <= 1e-5, "runtime and tch disagree by {worst}");
+
+    // Mean microseconds per forward over the recorded observations.
+    let round = |f: &mut dyn FnMut(&[f32; OBS_DIM])| {
         let t = Instant::now();
-        for _ in 0..n {
-            f();
+        for o in &observations {
+            f(black_box(o));
         }
-        t.elapsed().as_secs_f64() / n as f64 * 1e6
+        t.elapsed().as_secs_f64() / observations.len() as f64 * 1e6
     };
-    let runtime_us = time(&mut || {
-        black_box(model.policy_action(black_box(&obs), &mut scratch));
+    let mut times: [Vec<f64>; 3] = Default::default();
+    for r in 0..21 {
+        let runtime_us = round(&mut |o| {
+            black_box(model.policy_action(o, &mut scratch));
+        });
+        let faer_us = round(&mut |o| {
+            black_box(dense.policy_action(o, &mut scratch));
+        });
+        let tch_us = round(&mut |o| {
+            black_box(actor.forward_one(o, Device::Cpu));
+        });
+        if r > 0 {
+            // Round 0 warms the caches.
+            for (t, v) in times.iter_mut().zip([runtime_us, faer_us, tch_us]) {
+                t.push(v);
+            }
+        }
+    }
+    let [runtime_us, faer_us, tch_us] = times.map(|mut t| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
     });
-    let tch_us = time(&mut || {
-        black_box(agent.act(black_box(&obs), Device::Cpu));
-    });
-    println!("\nbatch-1 forward of the same 29-300-600-3 policy:");
-    println!("runtime (faer)  {runtime_us:8.1} us");
-    println!("tch             {tch_us:8.1} us");
-    println!("runtime is {:.1}x faster", tch_us / runtime_us);
+    let shape: Vec<String> = widths.iter().map(i64::to_string).collect();
+    println!("\nbatch-1 forward of the same {} policy ({what}),", shape.join("-"));
+    println!("1000 observations recorded in TORCS, median of 20 rounds:");
+    println!("{:.0} % of the first hidden layer is zero (columns the runtime skips)", zeros * 100.0);
+    println!("runtime (active columns)  {runtime_us:8.2} us   {:5.1}x faster than tch", tch_us / runtime_us);
+    println!("runtime (faer, dense)     {faer_us:8.2} us   {:5.1}x faster than tch", tch_us / faer_us);
+    println!("tch                       {tch_us:8.2} us");
 }

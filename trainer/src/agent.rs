@@ -97,12 +97,8 @@ pub trait Agent {
 
     /// The policy's action for one observation (no noise).
     fn act(&self, obs: &[f32; OBS_DIM], device: Device) -> [f32; ACTION_DIM] {
-        tch::no_grad(|| {
-            let x = Tensor::from_slice(obs).view([1, OBS_DIM as i64]).to_device(device);
-            let a = self.actor().forward(&x).to_device(Device::Cpu).view([-1]);
-            let v = Vec::<f32>::try_from(a).expect("f32 action");
-            [v[0], v[1], v[2]]
-        })
+        let v = self.actor().forward_one(obs, device);
+        [v[0], v[1], v[2]]
     }
 }
 

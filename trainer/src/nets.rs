@@ -42,6 +42,15 @@ impl Mlp {
         h
     }
 
+    /// Forward on one input (batch 1), no gradient: what an agent acts with.
+    pub fn forward_one(&self, x: &[f32], device: Device) -> Vec<f32> {
+        tch::no_grad(|| {
+            let x = Tensor::from_slice(x).view([1, x.len() as i64]).to_device(device);
+            let y = self.forward(&x).to_device(Device::Cpu).view([-1]);
+            Vec::<f32>::try_from(y).expect("f32 output")
+        })
+    }
+
     /// Every parameter, in order.
     pub fn parameters(&self) -> Vec<&Tensor> {
         self.layers.iter().flat_map(|(w, b)| [w, b]).collect()
@@ -108,6 +117,7 @@ impl Mlp {
     /// Loads weights from a model-file network of the same shapes (a
     /// pre-trained f^grad, `--grad-net`).
     pub fn load_export(&mut self, net: &export::LoadedNetwork, buffer: &[f32]) -> anyhow::Result<()> {
+        anyhow::ensure!(net.layout == export::WeightLayout::RowMajor, "weights must be loaded row-major (export::load)");
         let shapes = net.layers();
         anyhow::ensure!(shapes.len() == self.layers.len(), "layer count differs");
         let mut at = net.offset;
