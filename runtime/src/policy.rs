@@ -101,10 +101,12 @@ impl Backend {
             }
             #[cfg(feature = "faer")]
             Backend::Faer => {
-                use faer::{linalg::matmul::matmul, Accum, ColMut, ColRef, MatRef, Par};
-                let lhs = MatRef::from_column_major_slice(w, y.len(), x.len());
-                let rhs = ColRef::from_slice(x);
-                matmul(ColMut::from_slice_mut(y).as_mat_mut(), Accum::Add, lhs, rhs.as_mat(), 1.0f32, Par::Seq);
+                use faer::{linalg::matmul::matmul, Accum, MatMut, MatRef, Par};
+                // y^T = x^T W^T, W^T being the buffer read row-major.
+                let (n_in, n_out) = (x.len(), y.len());
+                let wt = MatRef::from_row_major_slice(w, n_in, n_out);
+                let xt = MatRef::from_row_major_slice(x, 1, n_in);
+                matmul(MatMut::from_row_major_slice_mut(y, 1, n_out), Accum::Add, xt, wt, 1.0f32, Par::Seq);
             }
             #[cfg(feature = "nalgebra")]
             Backend::Nalgebra => {
