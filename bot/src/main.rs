@@ -4,9 +4,9 @@ use std::{net::ToSocketAddrs, path::PathBuf, process::ExitCode, time::Duration};
 
 use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig, ClientError, Summary};
-use clap::Parser;
+use clap::{Parser, ValueEnum};
 use export::Refinement;
-use runtime::{scr::Init, Driver, DriverConfig, Model};
+use runtime::{policy::Backend, scr::Init, Driver, DriverConfig, Model};
 
 /// The SCR client's standard rangefinder fan, degrees.
 const SCR_CLIENT_ANGLES: [f32; 19] =
@@ -59,6 +59,31 @@ struct Args {
     /// Override the model file's refinement step size alpha.
     #[arg(long)]
     refine_alpha: Option<f32>,
+    /// Which matrix-vector code runs the networks (all agree within 1e-5):
+    /// active-columns skips the weights of inputs a ReLU zeroed (fastest);
+    /// faer and nalgebra compute the dense product; reference is plain loops.
+    #[arg(long, value_enum, default_value_t = BackendArg::ActiveColumns)]
+    backend: BackendArg,
+}
+
+/// The runtime's backends, as the command line names them.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum BackendArg {
+    ActiveColumns,
+    Faer,
+    Nalgebra,
+    Reference,
+}
+
+impl From<BackendArg> for Backend {
+    fn from(b: BackendArg) -> Backend {
+        match b {
+            BackendArg::ActiveColumns => Backend::ActiveColumns,
+            BackendArg::Faer => Backend::Faer,
+            BackendArg::Nalgebra => Backend::Nalgebra,
+            BackendArg::Reference => Backend::Reference,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -107,7 +132,8 @@ fn run() -> Result<()> {
             let path = args.model.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
             let needed = export::weights_needed(bytes).with_context(|| format!("bad model file {path}"))?;
             weights.resize(needed, 0.0);
-            let mut model = Model::load(bytes, &mut weights).with_context(|| format!("bad model file {path}"))?;
+            let mut model =
+                Model::load(bytes, &mut weights).with_context(|| format!("bad model file {path}"))?.with_backend(args.backend.into());
             if args.refine_steps.is_some() || args.refine_alpha.is_some() {
                 let r = model.refinement();
                 model = model.with_refinement(Refinement {
