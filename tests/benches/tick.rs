@@ -3,7 +3,9 @@
 //! each backend next to plain nested loops, measured in the same run.
 //!
 //! criterion measures the means; a second pass times 20,000 single calls
-//! per case and prints median and p99, the numbers a deadline cares about.
+//! per case and prints median and p99, the numbers a deadline cares about,
+//! and the same for a policy whose hidden layer is never zero (the worst
+//! case of the backend that skips zero inputs).
 
 use std::{hint::black_box, time::Instant};
 
@@ -28,6 +30,10 @@ impl Fixture {
         Fixture { bytes, datagrams }
     }
 
+    fn observations(&self) -> Vec<[f32; OBS_DIM]> {
+        self.datagrams.iter().take(256).map(|d| obs::encode(&scr::parse_sensors(d).unwrap())).collect()
+    }
+
     fn weights(&self) -> Vec<f32> {
         vec![0.0; export::weights_needed(&self.bytes).unwrap()]
     }
@@ -41,8 +47,7 @@ fn full_tick(driver: &mut Driver<'_>, datagram: &[u8], out: &mut [u8]) -> usize 
 
 fn benches(c: &mut Criterion) {
     let f = Fixture::new();
-    let obs: Vec<[f32; OBS_DIM]> =
-        f.datagrams.iter().take(256).map(|d| obs::encode(&scr::parse_sensors(d).unwrap())).collect();
+    let obs = f.observations();
     for &backend in Backend::ALL {
         let mut weights = f.weights();
         let model = Model::load(&f.bytes, &mut weights).unwrap().with_backend(backend);
@@ -85,26 +90,40 @@ fn percentiles(n: usize, mut call: impl FnMut(usize)) -> (f64, f64) {
 fn report() {
     let f = Fixture::new();
     let n = 20_000;
+    let obs = f.observations();
     println!("\nper-call latency, {n} samples each (29-300-600-3 policy)");
-    println!("{:<26} {:>10} {:>10}", "case", "median us", "p99 us");
+    println!("{:<34} {:>10} {:>10}", "case", "median us", "p99 us");
     let mut medians = Vec::new();
     for &backend in Backend::ALL {
         let mut weights = f.weights();
         let model = Model::load(&f.bytes, &mut weights).unwrap().with_backend(backend);
         let mut scratch = Scratch::default();
-        let obs: Vec<[f32; OBS_DIM]> =
-            f.datagrams.iter().take(256).map(|d| obs::encode(&scr::parse_sensors(d).unwrap())).collect();
         let (m, p) = percentiles(n, |i| {
             black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
         });
-        println!("{:<26} {:>10.2} {:>10.2}", format!("forward/{backend:?}"), m, p);
+        println!("{:<34} {:>10.2} {:>10.2}", format!("forward/{backend:?}"), m, p);
         medians.push((backend, m));
         let mut driver = Driver::new(Some(model), DriverConfig::default());
         let mut out = [0u8; 256];
         let (m, p) = percentiles(n, |i| {
             black_box(full_tick(&mut driver, black_box(&f.datagrams[i % f.datagrams.len()]), &mut out));
         });
-        println!("{:<26} {:>10.2} {:>10.2}", format!("tick/{backend:?}"), m, p);
+        println!("{:<34} {:>10.2} {:>10.2}", format!("tick/{backend:?}"), m, p);
+    }
+    // The active-columns backend's worst case: a first-layer bias so large
+    // that no hidden unit is ever zero, so the 300x600 layer is read whole.
+    let mut dense = Network::random(Role::Policy, &[29, 300, 600, 3], Activation::Relu, Activation::SteerPedals, 7);
+    dense.layers[0].bias.iter_mut().for_each(|b| *b = 100.0);
+    let bytes = export::encode(&ModelFile { header: Header::default(), networks: vec![dense] }).unwrap();
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    let mut scratch = Scratch::default();
+    for &backend in Backend::ALL.iter().filter(|b| **b != Backend::Reference) {
+        let model = model.with_backend(backend);
+        let (m, p) = percentiles(n, |i| {
+            black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
+        });
+        println!("{:<34} {:>10.2} {:>10.2}", format!("no-zero forward/{backend:?}"), m, p);
     }
     let reference = medians.iter().find(|(b, _)| *b == Backend::Reference).map(|m| m.1).unwrap();
     for (backend, m) in &medians {
