@@ -59,31 +59,28 @@ fn skipped_zero_inputs_change_nothing_nan_included() {
     let (bytes, buf) = load(&[29, 300, 600, 3], Activation::Identity);
     let m = export::load_with(&bytes, &mut vec![0.0; buf.len()], LAYOUT).unwrap();
     let mlp = Mlp::new(m.policy(), &buf).unwrap();
-    let mut scratch = Scratch::default();
     // Inputs zero from none to all of them, in changing places.
     for zeros in [0, 1, 5, 13, 28, 29] {
         let x: Vec<f32> = (0..29).map(|i| if (i * 11 + zeros) % 29 < zeros { 0.0 } else { i as f32 / 10.0 - 1.45 }).collect();
-        let mut reference = [0.0; 3];
-        mlp.forward_with(Backend::Reference, &x, &mut reference, &mut scratch).unwrap();
-        for &backend in Backend::ALL {
-            let mut out = [0.0; 3];
-            mlp.forward_with(backend, &x, &mut out, &mut scratch).unwrap();
-            for (a, b) in out.iter().zip(reference) {
-                assert!((a - b).abs() < 1e-5, "{backend:?} with {zeros} zero inputs: {a} vs {b}");
-            }
-        }
+        assert_backends_agree(&mlp, &x, &format!("{zeros} zero inputs"));
     }
     // NaN is nonzero, so it is multiplied in as by the dense product (and
     // the hidden ReLU then maps it to 0 in every backend alike).
     let mut x = [0.0f32; 29];
     x[17] = f32::NAN;
+    assert_backends_agree(&mlp, &x, "a NaN input");
+}
+
+/// Every backend's output within 1e-5 of the nested loops'.
+fn assert_backends_agree(mlp: &Mlp<'_>, x: &[f32], case: &str) {
+    let mut scratch = Scratch::default();
     let mut reference = [0.0; 3];
-    mlp.forward_with(Backend::Reference, &x, &mut reference, &mut scratch).unwrap();
+    mlp.forward_with(Backend::Reference, x, &mut reference, &mut scratch).unwrap();
     for &backend in Backend::ALL {
         let mut out = [0.0; 3];
-        mlp.forward_with(backend, &x, &mut out, &mut scratch).unwrap();
+        mlp.forward_with(backend, x, &mut out, &mut scratch).unwrap();
         for (a, b) in out.iter().zip(reference) {
-            assert!((a - b).abs() < 1e-5, "{backend:?} with a NaN input: {a} vs {b}");
+            assert!((a - b).abs() < 1e-5, "{backend:?} with {case}: {a} vs {b}");
         }
     }
 }

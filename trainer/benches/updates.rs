@@ -7,7 +7,7 @@ use std::{hint::black_box, time::Instant};
 
 use export::Activation;
 use runtime::{
-    obs::{self, OBS_DIM},
+    obs::OBS_DIM,
     policy::{Backend, Scratch},
     Model,
 };
@@ -116,14 +116,7 @@ fn forward_race() {
     let mut actor = Mlp::new(&widths, Activation::SteerPedals, Device::Cpu);
     actor.load_export(policy, &rows).unwrap();
 
-    let observations: Vec<[f32; OBS_DIM]> = tests::torcs_trace("g-track-1.scr-trace.gz")
-        .iter()
-        .filter_map(|l| l.strip_prefix("S "))
-        .filter_map(|b| runtime::scr::parse_sensors(b.as_bytes()).ok())
-        .step_by(7)
-        .take(1000)
-        .map(|s| obs::encode(&s))
-        .collect();
+    let observations: Vec<[f32; OBS_DIM]> = tests::recorded_observations();
     let flat: Vec<f32> = observations.iter().flatten().copied().collect();
     let x = Tensor::from_slice(&flat).view([observations.len() as i64, OBS_DIM as i64]);
     let (w1, b1) = &actor.layers[0];

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use runtime::{
-    obs::{self, OBS_DIM},
+    obs::OBS_DIM,
     policy::{Backend, Scratch},
     Model,
 };
@@ -53,14 +53,7 @@ fn runtime_forward_equals_tch_on_recorded_observations() {
     let bytes = trainer::train::model_file(&agent, &config, 0, "test").unwrap();
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
-    let observations: Vec<[f32; OBS_DIM]> = tests::torcs_trace("g-track-1.scr-trace.gz")
-        .iter()
-        .filter_map(|l| l.strip_prefix("S "))
-        .filter_map(|b| runtime::scr::parse_sensors(b.as_bytes()).ok())
-        .step_by(7)
-        .take(1000)
-        .map(|s| obs::encode(&s))
-        .collect();
+    let observations: Vec<[f32; OBS_DIM]> = tests::recorded_observations();
     assert_eq!(observations.len(), 1000);
     let flat: Vec<f32> = observations.iter().flatten().copied().collect();
     let torch = agent.actor().forward(&Tensor::from_slice(&flat).view([1000, OBS_DIM as i64]));
