@@ -1,7 +1,7 @@
 //! The sensor message the server sends every tick (SCR manual, section 6,
 //! table 1; group order and counts from the 2013 server's `SensorModel`).
 
-use super::{number::Writer, EmitError, Message, ParseError};
+use super::{number::Writer, EmitError, Group, Message, ParseError};
 
 /// Every SCR sensor of one tick, in SCR units (see the crate docs of the
 /// server behaviour each follows).
@@ -130,9 +130,21 @@ impl Sensors {
     /// Reads every group from a checked message. All 19 groups are required
     /// with exactly their counts; unknown groups are ignored.
     pub fn parse(message: &Message<'_>) -> Result<Sensors, ParseError> {
+        // One pass over the message finds the first group of each name (a
+        // lookup per name would rescan it 19 times); the fields are then
+        // read in table order, so the first error is the table's.
+        let mut groups: [Option<Group<'_>>; GROUPS.len()] = [None; GROUPS.len()];
+        let mut expected = 0;
+        for group in message.groups().flatten() {
+            let is = |i: &usize| GROUPS.get(*i).is_some_and(|(name, _)| name.as_bytes() == group.name);
+            // The server writes the table's order: try the next entry first.
+            let Some(i) = Some(expected).filter(is).or_else(|| (0..GROUPS.len()).find(is)) else { continue };
+            groups[i].get_or_insert(group);
+            expected = i + 1;
+        }
         let mut s = Sensors::IDLE;
-        for ((name, _), field) in GROUPS.iter().zip(s.fields()) {
-            let group = message.group(name).ok_or(ParseError::MissingGroup(name))?;
+        for (((name, _), field), group) in GROUPS.iter().zip(s.fields()).zip(groups) {
+            let group = group.ok_or(ParseError::MissingGroup(name))?;
             match field {
                 Field::Float(v) => group.read_f32s(name, core::slice::from_mut(v))?,
                 Field::Floats(v) => group.read_f32s(name, v)?,
