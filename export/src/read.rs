@@ -514,10 +514,7 @@ impl<'de> Visitor<'de> for ValuesSeed<'_, '_, '_> {
             }
         }
         // Where the k-th value of the file goes, relative to `start`.
-        let transpose = match (&state.sink, matrix) {
-            (Sink::Buffer(_, WeightLayout::ColumnMajor), Some((rows, columns))) => Some((rows, columns)),
-            _ => None,
-        };
+        let transpose = matrix.filter(|_| matches!(state.sink, Sink::Buffer(_, WeightLayout::ColumnMajor)));
         for k in 0..expected {
             let v: f32 = match seq.next_element()? {
                 Some(v) => v,

@@ -87,6 +87,14 @@ fn percentiles(n: usize, mut call: impl FnMut(usize)) -> (f64, f64) {
     (samples[n / 2], samples[n * 99 / 100])
 }
 
+/// (median, p99) of `n` single policy forwards over the observations.
+fn forward_percentiles(model: &Model<'_>, obs: &[[f32; OBS_DIM]], n: usize) -> (f64, f64) {
+    let mut scratch = Scratch::default();
+    percentiles(n, |i| {
+        black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
+    })
+}
+
 fn report() {
     let f = Fixture::new();
     let n = 20_000;
@@ -97,10 +105,7 @@ fn report() {
     for &backend in Backend::ALL {
         let mut weights = f.weights();
         let model = Model::load(&f.bytes, &mut weights).unwrap().with_backend(backend);
-        let mut scratch = Scratch::default();
-        let (m, p) = percentiles(n, |i| {
-            black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
-        });
+        let (m, p) = forward_percentiles(&model, &obs, n);
         println!("{:<34} {:>10.2} {:>10.2}", format!("forward/{backend:?}"), m, p);
         medians.push((backend, m));
         let mut driver = Driver::new(Some(model), DriverConfig::default());
@@ -117,12 +122,8 @@ fn report() {
     let bytes = export::encode(&ModelFile { header: Header::default(), networks: vec![dense] }).unwrap();
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
-    let mut scratch = Scratch::default();
     for &backend in Backend::ALL.iter().filter(|b| **b != Backend::Reference) {
-        let model = model.with_backend(backend);
-        let (m, p) = percentiles(n, |i| {
-            black_box(model.policy_action(black_box(&obs[i % obs.len()]), &mut scratch));
-        });
+        let (m, p) = forward_percentiles(&model.with_backend(backend), &obs, n);
         println!("{:<34} {:>10.2} {:>10.2}", format!("no-zero forward/{backend:?}"), m, p);
     }
     let reference = medians.iter().find(|(b, _)| *b == Backend::Reference).map(|m| m.1).unwrap();
