@@ -43,34 +43,85 @@ fn main() {
     forward_race();
 }
 
+/// Updates per second of a plain PyTorch DDPG update (`ddpg_reference.py`,
+/// the same shapes and batch, one thread), run with the project's `.venv`
+/// python (`OPGD_BENCH_PYTHON` picks another); `None` when it cannot run.
+fn pytorch_reference(batch: usize, updates: usize) -> Option<f64> {
+    let python = std::env::var_os("OPGD_BENCH_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python"));
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/ddpg_reference.py");
+    let out = std::process::Command::new(&python)
+        .arg(&script)
+        .args([batch.to_string(), updates.to_string()])
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        eprintln!("PyTorch reference failed: {}", String::from_utf8_lossy(&out.stderr));
+        return None;
+    }
+    String::from_utf8_lossy(&out.stdout).split_whitespace().nth(1)?.parse().ok()
+}
+
+fn agent(name: &str, batch: usize) -> Box<dyn Agent> {
+    let config = AgentConfig { batch, ..AgentConfig::default() };
+    match name {
+        "opgd" => Box::new(Opgd::new(config, Device::Cpu)),
+        "ddpg" => Box::new(Ddpg::new(config, Device::Cpu)),
+        _ => Box::new(Td3::new(config, Device::Cpu)),
+    }
+}
+
+fn rust_updates_per_second(agent: &mut dyn Agent, replay: &Replay, batch: usize, n: usize) -> f64 {
+    let mut rng = Rng::new(2);
+    for _ in 0..10 {
+        agent.update(&replay.sample(batch, &mut rng, 0.01, Device::Cpu));
+    }
+    let t = Instant::now();
+    for _ in 0..n {
+        let b = replay.sample(batch, &mut rng, 0.01, Device::Cpu);
+        black_box(agent.update(&b));
+    }
+    n as f64 / t.elapsed().as_secs_f64()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Each algorithm's updates per second next to the PyTorch reference's,
+/// rounds interleaved so that all see the same machine load; medians of 3.
 fn updates_per_second() {
     let replay = filled_replay();
-    println!("updates per second (one CPU thread, 300-600 networks):");
-    println!("{:<6} {:>10} {:>10}", "algo", "batch 32", "batch 256");
-    for name in ["opgd", "ddpg", "td3"] {
-        let mut row = Vec::new();
-        for batch in [32usize, 256] {
-            let config = AgentConfig { batch, ..AgentConfig::default() };
-            let mut agent: Box<dyn Agent> = match name {
-                "opgd" => Box::new(Opgd::new(config, Device::Cpu)),
-                "ddpg" => Box::new(Ddpg::new(config, Device::Cpu)),
-                _ => Box::new(Td3::new(config, Device::Cpu)),
-            };
-            let mut rng = Rng::new(2);
-            let n = if batch == 32 { 300 } else { 100 };
-            for _ in 0..10 {
-                agent.update(&replay.sample(batch, &mut rng, 0.01, Device::Cpu));
+    println!("updates per second (one CPU thread, 300-600 networks, median of 3 interleaved rounds):");
+    println!("{:<8} {:>10} {:>12} {:>10} {:>12}", "", "batch 32", "vs PyTorch", "batch 256", "vs PyTorch");
+    let names = ["pytorch", "ddpg", "opgd", "td3"];
+    let mut table = vec![[0.0f64; 2]; names.len()];
+    for (col, batch) in [32usize, 256].into_iter().enumerate() {
+        let n = if batch == 32 { 300 } else { 100 };
+        let mut agents: Vec<Box<dyn Agent>> = names[1..].iter().map(|name| agent(name, batch)).collect();
+        let mut rounds = vec![Vec::new(); names.len()];
+        for _ in 0..3 {
+            rounds[0].push(pytorch_reference(batch, n).unwrap_or(f64::NAN));
+            for (i, a) in agents.iter_mut().enumerate() {
+                rounds[i + 1].push(rust_updates_per_second(a.as_mut(), &replay, batch, n));
             }
-            let t = Instant::now();
-            for _ in 0..n {
-                let b = replay.sample(batch, &mut rng, 0.01, Device::Cpu);
-                black_box(agent.update(&b));
-            }
-            row.push(n as f64 / t.elapsed().as_secs_f64());
         }
-        println!("{:<6} {:>10.0} {:>10.0}", name, row[0], row[1]);
+        for (row, r) in table.iter_mut().zip(rounds) {
+            row[col] = median(r);
+        }
     }
-
+    let py = table[0];
+    for (name, row) in names.iter().zip(&table) {
+        println!("{:<8} {:>10.0} {:>11.2}x {:>10.0} {:>11.2}x", name, row[0], row[0] / py[0], row[1], row[1] / py[1]);
+    }
+    let (ddpg, opgd) = (table[1], table[2]);
+    println!("opgd / ddpg: {:.2}x at batch 32, {:.2}x at batch 256", opgd[0] / ddpg[0], opgd[1] / ddpg[1]);
+    if py[0].is_nan() {
+        println!("(no PyTorch reference: run `make torch`, or set OPGD_BENCH_PYTHON)");
+    }
 }
 
 /// The exported policy the forward race runs: `OPGD_BENCH_MODEL` (say a
@@ -88,6 +139,8 @@ fn bench_model() -> (Vec<u8>, String) {
         steps: 0,
         seed: 0,
         max_episode_ticks: 0,
+        action_repeat: 1,
+        crash_penalty: 0.0,
         learning_starts: 0,
         checkpoint_every: 1,
         agent: AgentConfig::default(),
@@ -119,7 +172,7 @@ fn forward_race() {
     let observations: Vec<[f32; OBS_DIM]> = tests::recorded_observations();
     let flat: Vec<f32> = observations.iter().flatten().copied().collect();
     let x = Tensor::from_slice(&flat).view([observations.len() as i64, OBS_DIM as i64]);
-    let (w1, b1) = &actor.layers[0];
+    let (w1, b1) = &actor.layers()[0];
     let zeros = tch::no_grad(|| (x.matmul(&w1.tr()) + b1).relu().eq(0.0).to_kind(Kind::Float).mean(Kind::Float));
     let zeros = f64::try_from(zeros).unwrap();
 

@@ -84,6 +84,8 @@ pub trait Agent {
     fn algorithm(&self) -> Algorithm;
     /// The policy network.
     fn actor(&self) -> &Mlp;
+    /// The critic `Q(s, a)` (TD3: the first of its two).
+    fn critic(&self) -> &Mlp;
     /// One gradient update on a minibatch.
     fn update(&mut self, batch: &Batch) -> Losses;
     /// The networks the model file holds (policy first).
@@ -150,6 +152,21 @@ pub fn critic_step(critic: &Mlp, opt: &mut Adam, critic_target: &Mlp, actor_targ
     let q = critic.forward(&state_action(&batch.obs, &batch.action));
     let loss = q.mse_loss(&target, tch::Reduction::Mean);
     opt.minimize(&critic.parameters(), &loss);
+    loss.double_value(&[])
+}
+
+/// The deterministic policy gradient step DDPG and TD3 share: the actor
+/// climbs `Q(s, pi(s))` of `critic` (frozen: only dQ/da flows back). Steps
+/// only when `step`; returns the actor's loss, `-mean Q`.
+pub fn actor_step_through(actor: &Mlp, opt: &mut Adam, critic: &Mlp, batch: &Batch, step: bool) -> f64 {
+    let loss = critic.frozen(|| {
+        let a = actor.forward(&batch.obs);
+        let loss = -critic.forward(&state_action(&batch.obs, &a)).mean(Kind::Float);
+        if step {
+            opt.minimize(&actor.parameters(), &loss);
+        }
+        loss
+    });
     loss.double_value(&[])
 }
 

@@ -54,6 +54,10 @@ impl Agent for Ddpg {
         &self.actor
     }
 
+    fn critic(&self) -> &Mlp {
+        &self.critic
+    }
+
     fn sync_actor_target(&mut self) {
         self.actor_target = self.actor.copy();
     }
@@ -63,15 +67,11 @@ impl Agent for Ddpg {
         let critic_loss =
             agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, c.gamma);
 
-        let a = self.actor.forward(&batch.obs);
-        let actor_loss = -self.critic.forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
-        if self.critic_opt.t > c.actor_warmup {
-            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
-        }
+        let actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, &self.critic, batch, self.critic_opt.t > c.actor_warmup);
 
         self.actor.soft_update_into(&mut self.actor_target, c.tau);
         self.critic.soft_update_into(&mut self.critic_target, c.tau);
-        Losses { critic: critic_loss, actor: actor_loss.double_value(&[]), ..Losses::default() }
+        Losses { critic: critic_loss, actor: actor_loss, ..Losses::default() }
     }
 
     fn export(&self) -> Vec<Network> {

@@ -11,6 +11,18 @@
 //! * terminated: off the track (|trackPos| > 1), facing backwards
 //!   (cos(angle) < 0), or no progress (< 5 km/h after 100 ticks);
 //! * truncated: the step limit.
+//!
+//! Two [`Rules`] change that for every algorithm alike, because measurements
+//! showed the DDPG-Keras-Torcs form holding learning back (README,
+//! "Learning from scratch"); `Rules::DDPG_KERAS_TORCS` keeps the original:
+//!
+//! * `crash_penalty`: a terminal tick also earns `-crash_penalty`. Without
+//!   it, ending the episode costs only the rewards the car would have
+//!   earned, so when those are negative (a weaving, off-centre car) a crash
+//!   or a stop is the best the critic knows;
+//! * `action_repeat`: one decision holds its action for this many ticks
+//!   (rewards summed), so gamma 0.99 looks `action_repeat` times further
+//!   ahead than the 2 s it reaches at one decision per 20 ms tick.
 
 use std::{sync::Arc, time::Duration};
 
@@ -41,6 +53,24 @@ pub struct Step {
     pub sensors: Sensors,
 }
 
+/// What the episode rules add to the design's reward and termination.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Rules {
+    /// Episodes are cut (truncated) after this many ticks.
+    pub max_ticks: u32,
+    /// Ticks one decision holds its action (1: decide every tick).
+    pub action_repeat: u32,
+    /// Subtracted from the reward of a terminal tick (in the reward's units,
+    /// km/h; before `reward_scale`).
+    pub crash_penalty: f32,
+}
+
+impl Rules {
+    /// The design's starting point (DDPG-Keras-Torcs): a decision every
+    /// tick, no penalty.
+    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0 };
+}
+
 /// An environment: the trainer sees only this.
 pub trait Env {
     /// Starts an episode; returns its first observation.
@@ -49,8 +79,24 @@ pub trait Env {
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step>;
     /// Laps completed in this episode.
     fn laps(&self) -> u32;
+    /// Ticks driven in this episode.
+    fn ticks(&self) -> u32;
     /// The sensors behind the current observation.
     fn sensors(&self) -> Sensors;
+
+    /// One decision: `action` held for up to `ticks` ticks (fewer when the
+    /// episode ends), the rewards summed.
+    fn step_for(&mut self, action: [f32; ACTION_DIM], ticks: u32) -> Result<Step> {
+        let mut reward = 0.0;
+        for k in 1..=ticks.max(1) {
+            let step = self.step(action)?;
+            reward += step.reward;
+            if step.terminated || step.truncated || k >= ticks {
+                return Ok(Step { reward, ..step });
+            }
+        }
+        unreachable!("the loop returns on its last tick")
+    }
 }
 
 /// The design's reward for one tick.
@@ -63,20 +109,21 @@ pub fn reward(s: &Sensors) -> f32 {
 #[derive(Clone, Debug)]
 struct Episode {
     ticks: u32,
-    max_ticks: u32,
+    rules: Rules,
     laps: u32,
     last_lap_clock: f32,
 }
 
 impl Episode {
-    fn new(max_ticks: u32) -> Episode {
-        Episode { ticks: 0, max_ticks, laps: 0, last_lap_clock: 0.0 }
+    fn new(rules: Rules) -> Episode {
+        Episode { ticks: 0, rules, laps: 0, last_lap_clock: 0.0 }
     }
 
     /// Judges the sensors after a step and builds its [`Step`].
     fn step(&mut self, s: Sensors) -> Step {
         let (terminated, truncated) = self.judge(&s);
-        Step { obs: obs::encode(&s), reward: reward(&s), terminated, truncated, sensors: s }
+        let penalty = if terminated { self.rules.crash_penalty } else { 0.0 };
+        Step { obs: obs::encode(&s), reward: reward(&s) - penalty, terminated, truncated, sensors: s }
     }
 
     /// Counts the tick; returns (terminated, truncated).
@@ -87,7 +134,7 @@ impl Episode {
         }
         self.last_lap_clock = s.cur_lap_time;
         let terminated = s.track_pos.abs() > 1.0 || s.angle.cos() < 0.0 || (self.ticks > 100 && s.speed_x < 5.0);
-        (terminated, !terminated && self.ticks >= self.max_ticks)
+        (terminated, !terminated && self.ticks >= self.rules.max_ticks)
     }
 }
 
@@ -100,14 +147,14 @@ pub struct SimEnv {
 }
 
 impl SimEnv {
-    /// An environment on a track, episodes cut at `max_ticks`.
-    pub fn new(track: Arc<Track>, max_ticks: u32) -> SimEnv {
+    /// An environment on a track with these episode rules.
+    pub fn new(track: Arc<Track>, rules: Rules) -> SimEnv {
         let session = Session::new(SessionConfig::new(track));
         SimEnv {
             session,
             driver: driver(),
             sensors: Sensors::IDLE,
-            episode: Episode::new(max_ticks),
+            episode: Episode::new(rules),
         }
     }
 }
@@ -126,7 +173,7 @@ impl Env for SimEnv {
             s = self.session.step(&a);
         }
         self.sensors = s;
-        self.episode = Episode::new(self.episode.max_ticks);
+        self.episode = Episode::new(self.episode.rules);
         Ok(obs::encode(&s))
     }
 
@@ -138,6 +185,10 @@ impl Env for SimEnv {
 
     fn laps(&self) -> u32 {
         self.episode.laps
+    }
+
+    fn ticks(&self) -> u32 {
+        self.episode.ticks
     }
 
     fn sensors(&self) -> Sensors {
@@ -158,7 +209,7 @@ pub struct ScrEnv {
 
 impl ScrEnv {
     /// Opens a socket to `host:port` (nothing is sent until `reset`).
-    pub fn connect(server: &str, max_ticks: u32) -> Result<ScrEnv> {
+    pub fn connect(server: &str, rules: Rules) -> Result<ScrEnv> {
         let addr = std::net::ToSocketAddrs::to_socket_addrs(server)
             .with_context(|| format!("cannot resolve SCR server `{server}`"))?
             .next()
@@ -176,7 +227,7 @@ impl ScrEnv {
             client: Client::connect(config)?,
             driver: driver(),
             sensors: Sensors::IDLE,
-            episode: Episode::new(max_ticks),
+            episode: Episode::new(rules),
             identified: false,
         })
     }
@@ -224,7 +275,7 @@ impl Env for ScrEnv {
             s = self.next_sensors()?;
         }
         self.sensors = s;
-        self.episode = Episode::new(self.episode.max_ticks);
+        self.episode = Episode::new(self.episode.rules);
         Ok(obs::encode(&s))
     }
 
@@ -239,19 +290,23 @@ impl Env for ScrEnv {
         self.episode.laps
     }
 
+    fn ticks(&self) -> u32 {
+        self.episode.ticks
+    }
+
     fn sensors(&self) -> Sensors {
         self.sensors
     }
 }
 
 /// Parses `--env`: `sim` (default) or `scr:HOST:PORT`.
-pub fn open(spec: &str, track: Option<Arc<Track>>, max_ticks: u32) -> Result<Box<dyn Env>> {
+pub fn open(spec: &str, track: Option<Arc<Track>>, rules: Rules) -> Result<Box<dyn Env>> {
     if let Some(addr) = spec.strip_prefix("scr:") {
-        return Ok(Box::new(ScrEnv::connect(addr, max_ticks)?));
+        return Ok(Box::new(ScrEnv::connect(addr, rules)?));
     }
     if spec != "sim" {
         bail!("unknown --env `{spec}`: use `sim` or `scr:HOST:PORT`");
     }
     let track = track.context("the simulator needs a track")?;
-    Ok(Box::new(SimEnv::new(track, max_ticks)))
+    Ok(Box::new(SimEnv::new(track, rules)))
 }

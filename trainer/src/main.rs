@@ -87,9 +87,23 @@ struct TrainArgs {
     /// Continue from the run folder's checkpoint (exactly, on the simulator).
     #[arg(long)]
     resume: bool,
-    /// Episode step limit.
+    /// Episode limit in 20 ms ticks (truncation).
     #[arg(long, default_value_t = 4000)]
     max_episode_ticks: u32,
+    /// Ticks each decision holds its action (1: DDPG-Keras-Torcs, a decision
+    /// every tick); a step of --steps is one decision.
+    #[arg(long, default_value_t = 1)]
+    action_repeat: u32,
+    /// Reward of a terminal tick (off the track, backwards, stalled) lowered
+    /// by this, in the reward's km/h units (0: DDPG-Keras-Torcs).
+    #[arg(long, default_value_t = 0.0)]
+    crash_penalty: f32,
+    /// Discount per decision.
+    #[arg(long, default_value_t = 0.99)]
+    gamma: f64,
+    /// Soft target update rate (DDPG-Keras-Torcs: 0.001).
+    #[arg(long, default_value_t = 0.001)]
+    tau: f64,
     /// Steps before updates start.
     #[arg(long, default_value_t = 1000)]
     learning_starts: u64,
@@ -180,6 +194,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         steps: a.steps,
         seed: a.seed,
         max_episode_ticks: a.max_episode_ticks,
+        action_repeat: a.action_repeat.max(1),
+        crash_penalty: a.crash_penalty,
         learning_starts: a.learning_starts,
         checkpoint_every: a.checkpoint_every.max(1),
         agent: AgentConfig {
@@ -188,6 +204,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             actor_warmup: a.actor_warmup,
             lr_actor: a.lr_actor,
             lr_critic: a.lr_critic,
+            gamma: a.gamma,
+            tau: a.tau,
             ..AgentConfig::default()
         },
         noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },

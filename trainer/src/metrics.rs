@@ -22,6 +22,15 @@ pub struct Episode {
     pub laps: u32,
     /// Last lap time, s, when a lap was completed.
     pub lap_time: Option<f64>,
+    /// Environment ticks (20 ms) at the end of the episode (= `step` in
+    /// files written before the column existed).
+    pub ticks: u64,
+    /// Wall time at the end of the episode, s (NaN when not logged).
+    pub wall_s: f64,
+    /// The critic's mean Q(s, a) over the episode's first half (NaN when not logged).
+    pub q_estimate: f64,
+    /// The discounted return actually obtained from those decisions (NaN when not logged).
+    pub mc_return: f64,
 }
 
 /// Reads every episode of a `metrics.csv`.
@@ -35,6 +44,9 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
     let [step, ret, critic, actor, orth, laps, lap_time] =
         ["step", "return", "critic_loss", "actor_loss", "orth_residual", "laps", "lap_time"].map(column);
     let (step, ret, critic, actor, orth, laps, lap_time) = (step?, ret?, critic?, actor?, orth?, laps?, lap_time?);
+    // Columns later versions added: optional.
+    let [ticks, wall_s, q_estimate, mc_return] =
+        ["ticks", "wall_s", "q_estimate", "mc_return"].map(|name| header.iter().position(|h| *h == name));
     let mut episodes = Vec::new();
     for (n, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
@@ -42,6 +54,9 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
             bail!("{} line {}: {} fields, the header has {}", path.display(), n + 2, f.len(), header.len());
         }
         let bad = |col: usize| format!("{} line {}: bad `{}` value {:?}", path.display(), n + 2, header[col], f[col]);
+        let optional = |col: Option<usize>| -> Result<f64> {
+            col.map_or(Ok(f64::NAN), |c| f[c].parse().with_context(|| bad(c)))
+        };
         episodes.push(Episode {
             step: f[step].parse().with_context(|| bad(step))?,
             ret: f[ret].parse().with_context(|| bad(ret))?,
@@ -50,6 +65,13 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
             orth_residual: f[orth].parse().with_context(|| bad(orth))?,
             laps: f[laps].parse().with_context(|| bad(laps))?,
             lap_time: if f[lap_time].is_empty() { None } else { Some(f[lap_time].parse().with_context(|| bad(lap_time))?) },
+            ticks: match ticks {
+                Some(c) => f[c].parse().with_context(|| bad(c))?,
+                None => f[step].parse().with_context(|| bad(step))?,
+            },
+            wall_s: optional(wall_s)?,
+            q_estimate: optional(q_estimate)?,
+            mc_return: optional(mc_return)?,
         });
     }
     Ok(episodes)

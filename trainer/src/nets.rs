@@ -6,10 +6,18 @@ use export::{Activation, Layer, LayerShape, Network, Role};
 use tch::{Device, Kind, Tensor};
 
 /// A dense MLP: `y = act(W x + b)` per layer.
+///
+/// Every weight and bias lives in one flat leaf tensor, and the layers are
+/// views into it: backward fills one flat gradient, and an Adam step or a
+/// soft target update is a handful of operations on one tensor instead of
+/// a handful per layer (at batch 32 the update is bound by the number of
+/// libtorch calls, not by arithmetic).
 #[derive(Debug)]
 pub struct Mlp {
-    /// (W, b) per layer; W is `[out, in]`.
-    pub layers: Vec<(Tensor, Tensor)>,
+    /// All parameters: layer by layer, `W` (`[out, in]`, row-major) then `b`.
+    pub flat: Tensor,
+    /// `(outputs, inputs)` per layer.
+    shapes: Vec<(i64, i64)>,
     /// Activation per layer.
     pub activations: Vec<Activation>,
 }
@@ -20,24 +28,39 @@ impl Mlp {
     /// +-3e-3 (Lillicrap et al.: outputs start near zero).
     pub fn new(widths: &[i64], head: Activation, device: Device) -> Mlp {
         let n = widths.len() - 1;
-        let mut layers = Vec::new();
+        let mut parts = Vec::new();
+        let mut shapes = Vec::new();
         let mut activations = Vec::new();
         for (i, w) in widths.windows(2).enumerate() {
             let bound = if i + 1 == n { 3e-3 } else { 1.0 / (w[0] as f64).sqrt() };
-            let weight = (Tensor::rand([w[1], w[0]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
-            let bias = (Tensor::rand([w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
-            layers.push((weight.set_requires_grad(true), bias.set_requires_grad(true)));
+            parts.push((Tensor::rand([w[1] * w[0]], (Kind::Float, device)) * 2.0 - 1.0) * bound);
+            parts.push((Tensor::rand([w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound);
+            shapes.push((w[1], w[0]));
             activations.push(if i + 1 == n { head } else { Activation::Relu });
         }
-        Mlp { layers, activations }
+        Mlp { flat: Tensor::cat(&parts, 0).set_requires_grad(true), shapes, activations }
+    }
+
+    /// `(W, b)` per layer: views into [`Mlp::flat`] (gradients flow to it).
+    pub fn layers(&self) -> Vec<(Tensor, Tensor)> {
+        let mut at = 0;
+        self.shapes
+            .iter()
+            .map(|&(out, inp)| {
+                let w = self.flat.narrow(0, at, out * inp).view([out, inp]);
+                let b = self.flat.narrow(0, at + out * inp, out);
+                at += out * inp + out;
+                (w, b)
+            })
+            .collect()
     }
 
     /// Forward on a batch `[B, in]`.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
-        for ((w, b), act) in self.layers.iter().zip(&self.activations) {
-            h = h.matmul(&w.tr()) + b;
-            h = activate(&h, *act);
+        for ((w, b), act) in self.layers().iter().zip(&self.activations) {
+            // One fused addmm per layer (what torch's nn.Linear runs).
+            h = activate(&h.linear(w, Some(b)), *act);
         }
         h
     }
@@ -51,34 +74,37 @@ impl Mlp {
         })
     }
 
-    /// Every parameter, in order.
+    /// The parameters an optimizer steps: the one flat tensor.
     pub fn parameters(&self) -> Vec<&Tensor> {
-        self.layers.iter().flat_map(|(w, b)| [w, b]).collect()
+        vec![&self.flat]
     }
 
     /// A detached copy (a target network).
     pub fn copy(&self) -> Mlp {
-        let layers = self
-            .layers
-            .iter()
-            .map(|(w, b)| (w.detach().copy().set_requires_grad(false), b.detach().copy().set_requires_grad(false)))
-            .collect();
-        Mlp { layers, activations: self.activations.clone() }
+        Mlp { flat: self.flat.detach().copy(), shapes: self.shapes.clone(), activations: self.activations.clone() }
     }
 
-    /// `target <- tau * self + (1 - tau) * target`.
+    /// `target <- tau * self + (1 - tau) * target`, in place (one `lerp_`).
     pub fn soft_update_into(&self, target: &mut Mlp, tau: f64) {
         tch::no_grad(|| {
-            for ((w, b), (tw, tb)) in self.layers.iter().zip(target.layers.iter_mut()) {
-                tw.copy_(&(w * tau + &*tw * (1.0 - tau)));
-                tb.copy_(&(b * tau + &*tb * (1.0 - tau)));
-            }
+            let _ = target.flat.lerp_(&self.flat, tau);
         });
     }
 
-    /// Named tensors for a checkpoint.
+    /// Runs `f` with this network's parameters frozen (no gradient kept for
+    /// them), then thaws them: an actor's loss through a critic needs
+    /// dQ/da, not dQ/dtheta_Q, whose weight gradients cost as much as the
+    /// critic's own backward pass.
+    pub fn frozen<T>(&self, f: impl FnOnce() -> T) -> T {
+        let _ = self.flat.set_requires_grad(false);
+        let out = f();
+        let _ = self.flat.set_requires_grad(true);
+        out
+    }
+
+    /// Named tensors for a checkpoint (per layer, as the model file has them).
     pub fn named(&self, prefix: &str) -> Vec<(String, Tensor)> {
-        self.layers
+        self.layers()
             .iter()
             .enumerate()
             .flat_map(|(i, (w, b))| [(format!("{prefix}.{i}.w"), w.detach().copy()), (format!("{prefix}.{i}.b"), b.detach().copy())])
@@ -88,9 +114,11 @@ impl Mlp {
     /// Loads values saved by [`Mlp::named`].
     pub fn load(&mut self, prefix: &str, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
         tch::no_grad(|| {
-            for (i, (w, b)) in self.layers.iter_mut().enumerate() {
-                w.copy_(find(saved, &format!("{prefix}.{i}.w"))?);
-                b.copy_(find(saved, &format!("{prefix}.{i}.b"))?);
+            for (i, (mut w, mut b)) in self.layers().into_iter().enumerate() {
+                let (sw, sb) = (find(saved, &format!("{prefix}.{i}.w"))?, find(saved, &format!("{prefix}.{i}.b"))?);
+                anyhow::ensure!(sw.size() == w.size() && sb.size() == b.size(), "checkpoint tensor `{prefix}.{i}` has another shape");
+                w.copy_(sw);
+                b.copy_(sb);
             }
             Ok(())
         })
@@ -99,7 +127,7 @@ impl Mlp {
     /// As a model-file network.
     pub fn to_export(&self, role: Role) -> Network {
         let layers = self
-            .layers
+            .layers()
             .iter()
             .zip(&self.activations)
             .map(|((w, b), act)| {
@@ -119,10 +147,10 @@ impl Mlp {
     pub fn load_export(&mut self, net: &export::LoadedNetwork, buffer: &[f32]) -> anyhow::Result<()> {
         anyhow::ensure!(net.layout == export::WeightLayout::RowMajor, "weights must be loaded row-major (export::load)");
         let shapes = net.layers();
-        anyhow::ensure!(shapes.len() == self.layers.len(), "layer count differs");
+        anyhow::ensure!(shapes.len() == self.shapes.len(), "layer count differs");
         let mut at = net.offset;
         tch::no_grad(|| {
-            for ((w, b), shape) in self.layers.iter_mut().zip(shapes) {
+            for ((mut w, mut b), shape) in self.layers().into_iter().zip(shapes) {
                 let (out, inp) = (shape.outputs as i64, shape.inputs as i64);
                 anyhow::ensure!(w.size() == [out, inp], "layer shape differs: file {out}x{inp}, net {:?}", w.size());
                 let n = (out * inp) as usize;
@@ -188,6 +216,10 @@ impl Adam {
     }
 
     /// Zeroes the gradients, runs `loss.backward()`, and steps.
+    ///
+    /// Every moment and parameter is updated in place; per parameter the
+    /// step builds two temporaries (g^2 and the denominator), where the
+    /// textbook expression builds about ten full-size tensors.
     pub fn minimize(&mut self, params: &[&Tensor], loss: &Tensor) {
         for p in params {
             let mut g = p.grad();
@@ -204,11 +236,16 @@ impl Adam {
                 if !g.defined() {
                     continue;
                 }
-                m.copy_(&(&*m * Self::BETA1 + &g * (1.0 - Self::BETA1)));
-                v.copy_(&(&*v * Self::BETA2 + g.square() * (1.0 - Self::BETA2)));
-                let step = (&*m / c1) / ((&*v / c2).sqrt() + Self::EPS) * self.lr;
-                let mut p = p.shallow_clone();
-                p.copy_(&(&p - step));
+                // m <- b1 m + (1 - b1) g;  v <- b2 v + (1 - b2) g^2.
+                let _ = m.lerp_(&g, 1.0 - Self::BETA1);
+                let _ = v.lerp_(&g.square(), 1.0 - Self::BETA2);
+                // p <- p - lr m_hat / (sqrt(v_hat) + eps), with the bias
+                // corrections and -1/lr folded into the denominator.
+                let mut denom = v.sqrt();
+                let _ = denom.g_mul_scalar_(1.0 / c2.sqrt());
+                let _ = denom.g_add_scalar_(Self::EPS);
+                let _ = denom.g_mul_scalar_(-c1 / self.lr);
+                let _ = p.shallow_clone().addcdiv_(m, &denom);
             }
         });
     }

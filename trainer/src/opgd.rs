@@ -71,13 +71,14 @@ impl Opgd {
         let mut first = None;
         let mut last = Losses::default();
         for _ in 0..updates {
-            let mu = tch::no_grad(|| self.actor.forward(obs));
+            let a = self.actor.forward(obs);
+            let mu = a.detach();
             let g_target = tch::no_grad(|| {
                 let (actions, qv) = q_table(obs, &mu, self.config.opgd_delta, &q);
                 Opgd::central_differences(&actions, &qv)
             });
             let grad = self.fit_grad(obs, &mu, &g_target);
-            let (actor, _) = self.climb(obs, &mu, true);
+            let (actor, _) = self.climb(obs, &a, &mu, true);
             // Stationarity measured on the known gradient: f_grad starts at zero.
             last = Losses { grad, actor, orth_residual: mean_norm(&g_target), critic: 0.0 };
             first.get_or_insert(last);
@@ -96,10 +97,11 @@ impl Opgd {
     /// Lines 5 and 7: f_grad at (s, mu), detached, is both the orthogonality
     /// residual and dQ/da for the actor's step (taken when `step`). Returns
     /// the actor's loss and the residual.
-    fn climb(&mut self, obs: &Tensor, mu: &Tensor, step: bool) -> (f64, f64) {
+    /// `a` is the actor's output on `obs` with its graph, `mu` the same
+    /// values detached (one actor forward serves the QTable and the step).
+    fn climb(&mut self, obs: &Tensor, a: &Tensor, mu: &Tensor, step: bool) -> (f64, f64) {
         let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, mu)));
-        let a = self.actor.forward(obs);
-        let loss = -(&a * &dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
+        let loss = -(a * &dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
         if step {
             self.actor_opt.minimize(&self.actor.parameters(), &loss);
         }
@@ -169,6 +171,10 @@ impl Agent for Opgd {
         &self.actor
     }
 
+    fn critic(&self) -> &Mlp {
+        &self.critic
+    }
+
     fn sync_actor_target(&mut self) {
         self.actor_target = self.actor.copy();
     }
@@ -180,7 +186,8 @@ impl Agent for Opgd {
             agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, gamma);
 
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
-        let mu = tch::no_grad(|| self.actor.forward(&batch.obs));
+        let a = self.actor.forward(&batch.obs);
+        let mu = a.detach();
         let g_target = tch::no_grad(|| {
             let (actions, q) = self.q_table(&batch.obs, &mu);
             Opgd::central_differences(&actions, &q)
@@ -188,7 +195,7 @@ impl Agent for Opgd {
         let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);
 
         // Lines 5 and 7: the residual, and the actor along f_grad (detached).
-        let (actor_loss, residual) = self.climb(&batch.obs, &mu, self.critic_opt.t > warmup);
+        let (actor_loss, residual) = self.climb(&batch.obs, &a, &mu, self.critic_opt.t > warmup);
 
         self.actor.soft_update_into(&mut self.actor_target, tau);
         self.critic.soft_update_into(&mut self.critic_target, tau);

@@ -63,6 +63,10 @@ impl Agent for Td3 {
         &self.actor
     }
 
+    fn critic(&self) -> &Mlp {
+        &self.critics[0]
+    }
+
     fn sync_actor_target(&mut self) {
         self.actor_target = self.actor.copy();
     }
@@ -90,10 +94,7 @@ impl Agent for Td3 {
         }
         self.updates += 1;
         if self.updates % c.td3_delay == 0 && self.critic_opts[0].t > c.actor_warmup {
-            let a = self.actor.forward(&batch.obs);
-            let actor_loss = -self.critics[0].forward(&agent::state_action(&batch.obs, &a)).mean(tch::Kind::Float);
-            self.actor_opt.minimize(&self.actor.parameters(), &actor_loss);
-            self.last_actor_loss = actor_loss.double_value(&[]);
+            self.last_actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, &self.critics[0], batch, true);
             self.actor.soft_update_into(&mut self.actor_target, c.tau);
             for (critic, target) in self.critics.iter().zip(self.critic_targets.iter_mut()) {
                 critic.soft_update_into(target, c.tau);

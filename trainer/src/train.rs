@@ -26,6 +26,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::{
     agent::{Agent, AgentConfig, Losses},
+    nets::Mlp,
     ddpg::Ddpg,
     env::{self, Env},
     noise::Noise,
@@ -36,8 +37,12 @@ use crate::{
 
 /// The columns of `metrics.csv`, one row per episode (stable names: runs
 /// compare across algorithms and versions).
-pub const METRICS_HEADER: &str =
-    "step,episode,return,critic_loss,actor_loss,orth_residual,grad_loss,length,distance,laps,lap_time";
+///
+/// `ticks` counts 20 ms environment ticks (a step is one decision, which
+/// holds its action for `action_repeat` ticks); `q_estimate` and `mc_return`
+/// are the critic's mean Q(s, a) over the episode's first half and the
+/// discounted return actually obtained from the same decisions.
+pub const METRICS_HEADER: &str = "step,episode,return,critic_loss,actor_loss,orth_residual,grad_loss,length,distance,laps,lap_time,ticks,wall_s,q_estimate,mc_return";
 
 /// Which algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -63,8 +68,16 @@ pub struct TrainConfig {
     pub steps: u64,
     /// Seed of everything.
     pub seed: u64,
-    /// Episode step limit (truncation).
+    /// Episode tick limit (truncation).
     pub max_episode_ticks: u32,
+    /// Ticks each decision holds its action (1 = decide every 20 ms tick).
+    /// A step of the run (`steps`, `learning_starts`, the noise schedule)
+    /// is one decision.
+    #[serde(default = "one")]
+    pub action_repeat: u32,
+    /// Reward of a terminal tick lowered by this (km/h units, as the reward).
+    #[serde(default)]
+    pub crash_penalty: f32,
     /// Steps before updates start (the buffer fills first).
     pub learning_starts: u64,
     /// Checkpoint every this many steps.
@@ -84,6 +97,17 @@ pub struct TrainConfig {
     /// and keep the best as `best.model`; 0 = never.
     #[serde(default)]
     pub eval_every: u64,
+}
+
+fn one() -> u32 {
+    1
+}
+
+impl TrainConfig {
+    /// The environment's episode rules.
+    pub fn rules(&self) -> env::Rules {
+        env::Rules { max_ticks: self.max_episode_ticks, action_repeat: self.action_repeat.max(1), crash_penalty: self.crash_penalty }
+    }
 }
 
 /// What a run ends with.
@@ -115,6 +139,9 @@ struct Progress {
     recent_returns: Vec<f64>,
     imitated: bool,
     best_score: Option<f64>,
+    /// Environment ticks of the finished episodes.
+    #[serde(default)]
+    ticks: u64,
 }
 
 /// Builds the agent a config asks for.
@@ -143,7 +170,7 @@ pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
     } else {
         None
     };
-    env::open(&config.env, track, config.max_episode_ticks)
+    env::open(&config.env, track, config.rules())
 }
 
 /// The model file of an agent.
@@ -253,10 +280,16 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             keep_if_best(agent.as_ref(), config, &mut progress, out)?;
         }
     }
+    let repeat = config.rules().action_repeat;
     let mut obs = env.reset(progress.episode_seed)?;
-    // Replay the interrupted episode's actions to restore the simulator.
+    // The episode so far, for the critic's diagnostic at its end (rebuilt,
+    // not checkpointed: replaying the interrupted episode's actions restores
+    // the simulator and these alike).
+    let mut trace = EpisodeTrace::default();
     for a in progress.episode_actions.clone() {
-        obs = env.step(a)?.obs;
+        let step = env.step_for(a, repeat)?;
+        trace.push(&obs, &a, step.reward);
+        obs = step.obs;
     }
 
     let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(config.steps) };
@@ -270,8 +303,9 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let mut metrics = fs::OpenOptions::new().append(true).open(&metrics_path)?;
     while progress.step < config.steps {
         let a = config.noise.apply(agent.act(&obs, device), progress.step, &mut rng);
-        let step = env.step(a)?;
+        let step = env.step_for(a, repeat)?;
         replay.push(&obs, &a, step.reward, &step.obs, step.terminated);
+        trace.push(&obs, &a, step.reward);
         progress.episode_actions.push(a);
         progress.episode_return += step.reward as f64;
         obs = step.obs;
@@ -285,13 +319,15 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         }
         progress.step += 1;
         if step.terminated || step.truncated {
+            progress.ticks += env.ticks() as u64;
             let s = step.sensors;
             let n = progress.episode_updates.max(1) as f64;
             let [critic, actor, orth, grad] = progress.episode_losses.map(|v| v / n);
+            let (q, mc) = trace.critic_bias(agent.critic(), config.agent.gamma, config.agent.reward_scale, device);
             let lap_time = if env.laps() > 0 { format!("{:.3}", s.last_lap_time) } else { String::new() };
             writeln!(
                 metrics,
-                "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.1},{},{}",
+                "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.1},{},{},{},{:.2},{:.4},{:.4}",
                 progress.step,
                 progress.episode,
                 progress.episode_return,
@@ -302,7 +338,11 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
                 progress.episode_actions.len(),
                 s.dist_raced,
                 env.laps(),
-                lap_time
+                lap_time,
+                progress.ticks,
+                wall_before + started.elapsed().as_secs_f64(),
+                q,
+                mc,
             )?;
             progress.metrics_rows += 1;
             progress.recent_returns.push(progress.episode_return);
@@ -322,6 +362,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             progress.episode_return = 0.0;
             progress.episode_losses = [0.0; 4];
             progress.episode_updates = 0;
+            trace = EpisodeTrace::default();
             obs = env.reset(progress.episode_seed)?;
         }
         bar.set_position(progress.step);
@@ -352,6 +393,48 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         wall_s: wall_before + started.elapsed().as_secs_f64(),
         final_return,
     })
+}
+
+/// One episode's decisions, kept to compare the critic with what happened.
+#[derive(Debug, Default)]
+struct EpisodeTrace {
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    rewards: Vec<f32>,
+}
+
+impl EpisodeTrace {
+    fn push(&mut self, obs: &[f32], action: &[f32], reward: f32) {
+        self.obs.extend_from_slice(obs);
+        self.actions.extend_from_slice(action);
+        self.rewards.push(reward);
+    }
+
+    /// The overestimation diagnostic: the critic's mean `Q(s_t, a_t)` and the
+    /// mean discounted return actually obtained from the same decisions
+    /// (scaled as in the TD target), over the first half of the episode
+    /// (a truncated episode's tail has no future to count). `(0, 0)` for an
+    /// empty episode.
+    fn critic_bias(&self, critic: &Mlp, gamma: f64, reward_scale: f32, device: Device) -> (f64, f64) {
+        let n = self.rewards.len();
+        let half = n.div_ceil(2);
+        if half == 0 {
+            return (0.0, 0.0);
+        }
+        let mut returns = vec![0.0f64; n];
+        let mut g = 0.0;
+        for t in (0..n).rev() {
+            g = self.rewards[t] as f64 * reward_scale as f64 + gamma * g;
+            returns[t] = g;
+        }
+        let mc = returns[..half].iter().sum::<f64>() / half as f64;
+        let q = tch::no_grad(|| {
+            let s = Tensor::from_slice(&self.obs[..half * runtime::obs::OBS_DIM]).view([half as i64, -1]).to_device(device);
+            let a = Tensor::from_slice(&self.actions[..half * ACTION_DIM]).view([half as i64, -1]).to_device(device);
+            critic.forward(&crate::agent::state_action(&s, &a)).mean(Kind::Float).double_value(&[])
+        });
+        (q, mc)
+    }
 }
 
 /// Drives 2 laps with the runtime and keeps the model as `best.model` when it
@@ -385,13 +468,14 @@ fn imitate(
     let mut states: Vec<f32> = Vec::new();
     let mut labels: Vec<f32> = Vec::new();
     let mut obs = env.reset(config.seed ^ 0xB0B)?;
+    let repeat = config.rules().action_repeat;
     for k in 0..config.imitation_steps {
         let clean = runtime::obs::clip_action(teacher.built_in(&env.sensors()));
         // Half the time drive clean, half with noise: both kinds of state.
         // (Full-strength noise, whatever the run's epsilon: narrow data makes
         // a policy that cannot recover from its own small errors.)
         let noisy = if (k / 500) % 2 == 0 { clean } else { Noise { start: 1.0, ..config.noise }.apply(clean, 0, rng) };
-        let step = env.step(noisy)?;
+        let step = env.step_for(noisy, repeat)?;
         replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
         states.extend_from_slice(&obs);
         labels.extend_from_slice(&clean);

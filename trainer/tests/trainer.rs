@@ -31,6 +31,8 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         steps,
         seed: 7,
         max_episode_ticks: 400,
+        action_repeat: 1,
+        crash_penalty: 0.0,
         learning_starts: 100,
         checkpoint_every: 500,
         agent: AgentConfig { hidden: vec![32, 32], batch: 16, buffer: 5000, ..AgentConfig::default() },
@@ -43,6 +45,18 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
 
 fn read(p: &Path) -> Vec<u8> {
     std::fs::read(p).unwrap()
+}
+
+/// A run's `metrics.csv` without its `wall_s` column (the one thing that
+/// differs between two identical runs).
+fn metrics_without_wall_time(run: &Path) -> String {
+    let text = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let wall = header.iter().position(|h| *h == "wall_s").expect("a wall_s column");
+    text.lines()
+        .map(|line| line.split(',').enumerate().filter(|(i, _)| *i != wall).map(|(_, f)| f).collect::<Vec<_>>().join(","))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -118,9 +132,9 @@ fn same_seed_same_metrics() {
     for dir in [&a, &b] {
         train(&small(Algo::Opgd, 1200), dir, false, Device::Cpu, true).unwrap();
     }
-    let metrics = read(&a.join("metrics.csv"));
-    assert!(String::from_utf8_lossy(&metrics).lines().count() > 2, "episodes were logged");
-    assert_eq!(metrics, read(&b.join("metrics.csv")));
+    let metrics = metrics_without_wall_time(&a);
+    assert!(metrics.lines().count() > 2, "episodes were logged");
+    assert_eq!(metrics, metrics_without_wall_time(&b));
     assert_eq!(read(&a.join("policy.model")), read(&b.join("policy.model")));
 }
 
@@ -132,10 +146,7 @@ fn resume_continues_exactly() {
     // Stop after 1000 steps (a checkpoint lands mid-episode), then resume.
     train(&small(Algo::Td3, 1000), &split, false, Device::Cpu, true).unwrap();
     train(&small(Algo::Td3, 2000), &split, true, Device::Cpu, true).unwrap();
-    assert_eq!(
-        String::from_utf8_lossy(&read(&whole.join("metrics.csv"))),
-        String::from_utf8_lossy(&read(&split.join("metrics.csv")))
-    );
+    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
     // Provenance differs only in nothing: same steps, same weights.
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
 }
@@ -178,6 +189,10 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
                 orth_residual: 0.0,
                 laps: 0,
                 lap_time: None,
+                ticks: i * 100,
+                wall_s: i as f64,
+                q_estimate: f64::NAN,
+                mc_return: f64::NAN,
             })
             .collect()
     };
@@ -190,7 +205,7 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
 
     let metrics = dir.join("metrics.csv");
     let header = trainer::train::METRICS_HEADER;
-    std::fs::write(&metrics, format!("{header}\n100,0,5.0,0.1,-1,0,0,100,20.0,0,\n200,1,oops,0.1,-1,0,0,100,20.0,0,\n")).unwrap();
+    std::fs::write(&metrics, format!("{header}\n100,0,5.0,0.1,-1,0,0,100,20.0,0,,100,1.0,0,0\n200,1,oops,0.1,-1,0,0,100,20.0,0,,200,2.0,0,0\n")).unwrap();
     let e = format!("{:#}", trainer::metrics::read(&metrics).unwrap_err());
     assert!(e.contains("metrics.csv line 3") && e.contains("return"), "{e}");
 }
@@ -212,6 +227,8 @@ fn trains_against_an_scr_server_with_restarts() {
     let config = TrainConfig {
         env: format!("scr:127.0.0.1:{}", ports[0]),
         max_episode_ticks: 100,
+        action_repeat: 1,
+        crash_penalty: 0.0,
         learning_starts: 50,
         ..small(Algo::Ddpg, 350)
     };
