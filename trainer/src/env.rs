@@ -10,6 +10,7 @@
 //!   (speedX in km/h as sent);
 //! * terminated: off the track (|trackPos| > 1), facing backwards
 //!   (cos(angle) < 0), or no progress (< 5 km/h after 100 ticks);
+//!   (`Rules::stall_ticks` makes that N consecutive slow ticks instead);
 //! * truncated: the step limit.
 //!
 //! Two [`Rules`] change that for every algorithm alike, because measurements
@@ -63,12 +64,19 @@ pub struct Rules {
     /// Subtracted from the reward of a terminal tick (in the reward's units,
     /// km/h; before `reward_scale`).
     pub crash_penalty: f32,
+    /// A car slower than 5 km/h for this many consecutive ticks has stalled
+    /// (terminal). 0: DDPG-Keras-Torcs's rule, slower than 5 km/h at any tick
+    /// after the first 100, which ends every half-throttle standing start
+    /// that a touch of brake slows (measured: accel 0.5 with brake 0.05
+    /// reaches 4.8 km/h at tick 100).
+    #[serde(default)]
+    pub stall_ticks: u32,
 }
 
 impl Rules {
     /// The design's starting point (DDPG-Keras-Torcs): a decision every
     /// tick, no penalty.
-    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0 };
+    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0 };
 }
 
 /// An environment: the trainer sees only this.
@@ -109,6 +117,8 @@ pub fn reward(s: &Sensors) -> f32 {
 #[derive(Clone, Debug)]
 struct Episode {
     ticks: u32,
+    /// Consecutive ticks slower than 5 km/h.
+    slow_ticks: u32,
     rules: Rules,
     laps: u32,
     last_lap_clock: f32,
@@ -116,7 +126,7 @@ struct Episode {
 
 impl Episode {
     fn new(rules: Rules) -> Episode {
-        Episode { ticks: 0, rules, laps: 0, last_lap_clock: 0.0 }
+        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0 }
     }
 
     /// Judges the sensors after a step and builds its [`Step`].
@@ -133,7 +143,12 @@ impl Episode {
             self.laps += 1;
         }
         self.last_lap_clock = s.cur_lap_time;
-        let terminated = s.track_pos.abs() > 1.0 || s.angle.cos() < 0.0 || (self.ticks > 100 && s.speed_x < 5.0);
+        self.slow_ticks = if s.speed_x < 5.0 { self.slow_ticks + 1 } else { 0 };
+        let stalled = match self.rules.stall_ticks {
+            0 => self.ticks > 100 && s.speed_x < 5.0,
+            n => self.slow_ticks >= n,
+        };
+        let terminated = s.track_pos.abs() > 1.0 || s.angle.cos() < 0.0 || stalled;
         (terminated, !terminated && self.ticks >= self.rules.max_ticks)
     }
 }

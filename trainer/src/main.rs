@@ -98,12 +98,19 @@ struct TrainArgs {
     /// by this, in the reward's km/h units (0: DDPG-Keras-Torcs).
     #[arg(long, default_value_t = 0.0)]
     crash_penalty: f32,
+    /// Consecutive ticks under 5 km/h that end an episode as stalled (0:
+    /// DDPG-Keras-Torcs, any tick after the first 100).
+    #[arg(long, default_value_t = 0)]
+    stall_ticks: u32,
     /// Discount per decision.
     #[arg(long, default_value_t = 0.99)]
     gamma: f64,
     /// Soft target update rate (DDPG-Keras-Torcs: 0.001).
     #[arg(long, default_value_t = 0.001)]
     tau: f64,
+    /// Rewards are multiplied by this in the TD target.
+    #[arg(long, default_value_t = 0.01)]
+    reward_scale: f32,
     /// Steps before updates start.
     #[arg(long, default_value_t = 1000)]
     learning_starts: u64,
@@ -196,6 +203,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         max_episode_ticks: a.max_episode_ticks,
         action_repeat: a.action_repeat.max(1),
         crash_penalty: a.crash_penalty,
+        stall_ticks: a.stall_ticks,
         learning_starts: a.learning_starts,
         checkpoint_every: a.checkpoint_every.max(1),
         agent: AgentConfig {
@@ -206,6 +214,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             lr_critic: a.lr_critic,
             gamma: a.gamma,
             tau: a.tau,
+            reward_scale: a.reward_scale,
             ..AgentConfig::default()
         },
         noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },

@@ -78,6 +78,10 @@ pub struct TrainConfig {
     /// Reward of a terminal tick lowered by this (km/h units, as the reward).
     #[serde(default)]
     pub crash_penalty: f32,
+    /// Consecutive ticks under 5 km/h that end an episode (0: any tick
+    /// after the first 100, DDPG-Keras-Torcs).
+    #[serde(default)]
+    pub stall_ticks: u32,
     /// Steps before updates start (the buffer fills first).
     pub learning_starts: u64,
     /// Checkpoint every this many steps.
@@ -106,7 +110,12 @@ fn one() -> u32 {
 impl TrainConfig {
     /// The environment's episode rules.
     pub fn rules(&self) -> env::Rules {
-        env::Rules { max_ticks: self.max_episode_ticks, action_repeat: self.action_repeat.max(1), crash_penalty: self.crash_penalty }
+        env::Rules {
+            max_ticks: self.max_episode_ticks,
+            action_repeat: self.action_repeat.max(1),
+            crash_penalty: self.crash_penalty,
+            stall_ticks: self.stall_ticks,
+        }
     }
 }
 

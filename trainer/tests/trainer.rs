@@ -33,6 +33,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         max_episode_ticks: 400,
         action_repeat: 1,
         crash_penalty: 0.0,
+        stall_ticks: 0,
         learning_starts: 100,
         checkpoint_every: 500,
         agent: AgentConfig { hidden: vec![32, 32], batch: 16, buffer: 5000, ..AgentConfig::default() },
@@ -229,6 +230,7 @@ fn trains_against_an_scr_server_with_restarts() {
         max_episode_ticks: 100,
         action_repeat: 1,
         crash_penalty: 0.0,
+        stall_ticks: 0,
         learning_starts: 50,
         ..small(Algo::Ddpg, 350)
     };

@@ -1,0 +1,73 @@
+//! The episode rules every algorithm trains under: action repeat, the crash
+//! penalty and the stall rule do what their docs say, and the
+//! DDPG-Keras-Torcs form stays available unchanged.
+
+use std::sync::Arc;
+
+use trainer::env::{reward, Env, Rules, SimEnv};
+
+fn env(rules: Rules) -> SimEnv {
+    let track = Arc::new(sim::Track::load("opgd-oval").unwrap());
+    let mut env = SimEnv::new(track, rules);
+    env.reset(3).unwrap();
+    env
+}
+
+#[test]
+fn a_repeated_action_is_the_same_ticks_with_their_rewards_summed() {
+    let rules = Rules { action_repeat: 4, ..Rules::DDPG_KERAS_TORCS };
+    let (mut repeated, mut ticked) = (env(rules), env(rules));
+    let action = [0.05, 0.8, 0.0];
+    for _ in 0..50 {
+        let step = repeated.step_for(action, 4).unwrap();
+        let mut sum = 0.0;
+        let mut last = None;
+        for _ in 0..4 {
+            let s = ticked.step(action).unwrap();
+            sum += s.reward;
+            last = Some(s);
+        }
+        let last = last.unwrap();
+        assert_eq!(step.obs, last.obs);
+        assert_eq!(step.reward, sum);
+        assert_eq!((step.terminated, step.truncated), (last.terminated, last.truncated));
+    }
+    assert_eq!(repeated.ticks(), 200);
+}
+
+#[test]
+fn a_repeated_action_stops_at_the_end_of_the_episode() {
+    let mut env = env(Rules { max_ticks: 10, action_repeat: 4, ..Rules::DDPG_KERAS_TORCS });
+    let steps: Vec<bool> = (0..3).map(|_| env.step_for([0.0, 0.5, 0.0], 4).unwrap().truncated).collect();
+    assert_eq!(steps, [false, false, true]);
+    assert_eq!(env.ticks(), 10, "the last decision held its action for 2 ticks, not 4");
+}
+
+#[test]
+fn leaving_the_track_costs_the_crash_penalty() {
+    for penalty in [0.0, 500.0] {
+        let mut env = env(Rules { crash_penalty: penalty, ..Rules::DDPG_KERAS_TORCS });
+        let mut last = None;
+        for _ in 0..2000 {
+            let s = env.step([1.0, 1.0, 0.0]).unwrap();
+            if s.terminated {
+                last = Some(s);
+                break;
+            }
+            assert_eq!(s.reward, reward(&s.sensors), "no penalty before the end");
+        }
+        let last = last.expect("full left lock leaves the track");
+        assert!(last.sensors.track_pos.abs() > 1.0);
+        assert_eq!(last.reward, reward(&last.sensors) - penalty);
+    }
+}
+
+#[test]
+fn a_car_on_the_brakes_stalls_after_the_rule_s_ticks() {
+    let ticks_to_stall = |stall_ticks| {
+        let mut env = env(Rules { stall_ticks, ..Rules::DDPG_KERAS_TORCS });
+        (1..=1000).find(|_| env.step([0.0, 0.0, 1.0]).unwrap().terminated)
+    };
+    assert_eq!(ticks_to_stall(0), Some(101), "DDPG-Keras-Torcs: slow at any tick after the first 100");
+    assert_eq!(ticks_to_stall(250), Some(250), "250 consecutive slow ticks");
+}
