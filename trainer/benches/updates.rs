@@ -141,6 +141,7 @@ fn bench_model() -> (Vec<u8>, String) {
         max_episode_ticks: 0,
         action_repeat: 1,
         crash_penalty: 0.0,
+        stall_ticks: 0,
         learning_starts: 0,
         checkpoint_every: 1,
         agent: AgentConfig::default(),

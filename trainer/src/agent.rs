@@ -44,6 +44,16 @@ pub struct AgentConfig {
     /// before its gradient may move the actor, or it wrecks the start.
     #[serde(default)]
     pub actor_warmup: i64,
+    /// Critics in the shared critic: 1 (DDPG-Keras-Torcs), or 2 with the
+    /// minimum of their targets in the TD target (clipped double Q,
+    /// Fujimoto et al.), against the overestimation measured with one
+    /// (README, "Learning from scratch"). TD3 always has 2.
+    #[serde(default = "one")]
+    pub critics: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl Default for AgentConfig {
@@ -61,6 +71,7 @@ impl Default for AgentConfig {
             td3_noise: [0.2, 0.5],
             td3_delay: 2,
             actor_warmup: 0,
+            critics: 1,
         }
     }
 }
@@ -141,18 +152,93 @@ pub fn td_target(batch: &Batch, gamma: f64, next_q: &Tensor) -> Tensor {
     &batch.reward + (1.0 - &batch.terminated) * gamma * next_q
 }
 
-/// The critic step OPGD and DDPG share (design line 6): MSE of `Q(s, a)`
-/// against the TD target of the target networks. Returns the loss.
-pub fn critic_step(critic: &Mlp, opt: &mut Adam, critic_target: &Mlp, actor_target: &Mlp, batch: &Batch, gamma: f64) -> f64 {
-    let target = tch::no_grad(|| {
-        let next_a = actor_target.forward(&batch.next_obs);
-        let next_q = critic_target.forward(&state_action(&batch.next_obs, &next_a));
-        td_target(batch, gamma, &next_q)
-    });
-    let q = critic.forward(&state_action(&batch.obs, &batch.action));
-    let loss = q.mse_loss(&target, tch::Reduction::Mean);
-    opt.minimize(&critic.parameters(), &loss);
-    loss.double_value(&[])
+/// The critic every algorithm shares (design line 6): one Q network or
+/// several, each with its target network and optimizer, all regressed on
+/// one TD target that takes the minimum over the target networks. The
+/// first network is the one the actor, OPGD's QTable and the model file use.
+#[derive(Debug)]
+pub struct Critic {
+    nets: Vec<Mlp>,
+    targets: Vec<Mlp>,
+    opts: Vec<Adam>,
+}
+
+impl Critic {
+    /// `count` fresh Q networks (at least one).
+    pub fn new(config: &AgentConfig, count: usize, device: Device) -> Critic {
+        let nets: Vec<Mlp> = (0..count.max(1)).map(|_| critic(config, device)).collect();
+        Critic {
+            targets: nets.iter().map(Mlp::copy).collect(),
+            opts: nets.iter().map(|n| Adam::new(&n.parameters(), config.lr_critic)).collect(),
+            nets,
+        }
+    }
+
+    /// The first Q network.
+    pub fn q(&self) -> &Mlp {
+        &self.nets[0]
+    }
+
+    /// Updates taken.
+    pub fn updates(&self) -> i64 {
+        self.opts[0].t
+    }
+
+    /// One step of every network on the TD target, the next actions
+    /// `next_a` (from the target actor) given. Returns the mean MSE.
+    pub fn step(&mut self, batch: &Batch, next_a: &Tensor, gamma: f64) -> f64 {
+        let target = tch::no_grad(|| {
+            let sa = state_action(&batch.next_obs, next_a);
+            let next_q = self.targets.iter().map(|t| t.forward(&sa)).reduce(|a, b| a.minimum(&b)).expect("one critic at least");
+            td_target(batch, gamma, &next_q)
+        });
+        let sa = state_action(&batch.obs, &batch.action);
+        let mut total = 0.0;
+        for (net, opt) in self.nets.iter().zip(&mut self.opts) {
+            let loss = net.forward(&sa).mse_loss(&target, tch::Reduction::Mean);
+            opt.minimize(&net.parameters(), &loss);
+            total += loss.double_value(&[]);
+        }
+        total / self.nets.len() as f64
+    }
+
+    /// Soft update of every target network.
+    pub fn soft_update(&mut self, tau: f64) {
+        for (net, target) in self.nets.iter().zip(&mut self.targets) {
+            net.soft_update_into(target, tau);
+        }
+    }
+
+    /// Named tensors for a checkpoint (network 0 as `critic`, then `critic1`, ...).
+    pub fn named(&self) -> Vec<(String, Tensor)> {
+        let mut v = Vec::new();
+        for i in 0..self.nets.len() {
+            let name = Critic::name(i);
+            v.extend(self.nets[i].named(&name));
+            v.extend(self.targets[i].named(&format!("{name}_target")));
+            v.extend(self.opts[i].named(&format!("{name}_opt")));
+        }
+        v
+    }
+
+    /// Restores [`Critic::named`].
+    pub fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+        for i in 0..self.nets.len() {
+            let name = Critic::name(i);
+            self.nets[i].load(&name, saved)?;
+            self.targets[i].load(&format!("{name}_target"), saved)?;
+            self.opts[i].load(&format!("{name}_opt"), saved)?;
+        }
+        Ok(())
+    }
+
+    fn name(i: usize) -> String {
+        if i == 0 {
+            "critic".into()
+        } else {
+            format!("critic{i}")
+        }
+    }
 }
 
 /// The deterministic policy gradient step DDPG and TD3 share: the actor

@@ -11,7 +11,7 @@ use export::{Algorithm, Network, Role};
 use tch::{Device, Tensor};
 
 use crate::{
-    agent::{self, Agent, AgentConfig, Losses},
+    agent::{self, Agent, AgentConfig, Critic, Losses},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -22,24 +22,19 @@ pub struct Ddpg {
     config: AgentConfig,
     actor: Mlp,
     actor_target: Mlp,
-    critic: Mlp,
-    critic_target: Mlp,
+    critic: Critic,
     actor_opt: Adam,
-    critic_opt: Adam,
 }
 
 impl Ddpg {
     /// Fresh networks.
     pub fn new(config: AgentConfig, device: Device) -> Ddpg {
         let actor = agent::actor(&config, device);
-        let critic = agent::critic(&config, device);
         Ddpg {
             actor_target: actor.copy(),
-            critic_target: critic.copy(),
+            critic: Critic::new(&config, config.critics, device),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
-            critic_opt: Adam::new(&critic.parameters(), config.lr_critic),
             actor,
-            critic,
             config,
         }
     }
@@ -55,7 +50,7 @@ impl Agent for Ddpg {
     }
 
     fn critic(&self) -> &Mlp {
-        &self.critic
+        self.critic.q()
     }
 
     fn sync_actor_target(&mut self) {
@@ -64,36 +59,31 @@ impl Agent for Ddpg {
 
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
-        let critic_loss =
-            agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, c.gamma);
-
-        let actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, &self.critic, batch, self.critic_opt.t > c.actor_warmup);
-
+        let next_a = tch::no_grad(|| self.actor_target.forward(&batch.next_obs));
+        let critic_loss = self.critic.step(batch, &next_a, c.gamma);
+        let step = self.critic.updates() > c.actor_warmup;
+        let actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, self.critic.q(), batch, step);
         self.actor.soft_update_into(&mut self.actor_target, c.tau);
-        self.critic.soft_update_into(&mut self.critic_target, c.tau);
+        self.critic.soft_update(c.tau);
         Losses { critic: critic_loss, actor: actor_loss, ..Losses::default() }
     }
 
     fn export(&self) -> Vec<Network> {
-        vec![agent::policy_network(&self.actor), self.critic.to_export(Role::Q)]
+        vec![agent::policy_network(&self.actor), self.critic.q().to_export(Role::Q)]
     }
 
     fn named(&self) -> Vec<(String, Tensor)> {
         let mut v = self.actor.named("actor");
         v.extend(self.actor_target.named("actor_target"));
-        v.extend(self.critic.named("critic"));
-        v.extend(self.critic_target.named("critic_target"));
         v.extend(self.actor_opt.named("actor_opt"));
-        v.extend(self.critic_opt.named("critic_opt"));
+        v.extend(self.critic.named());
         v
     }
 
     fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
         self.actor.load("actor", saved)?;
         self.actor_target.load("actor_target", saved)?;
-        self.critic.load("critic", saved)?;
-        self.critic_target.load("critic_target", saved)?;
         self.actor_opt.load("actor_opt", saved)?;
-        self.critic_opt.load("critic_opt", saved)
+        self.critic.load(saved)
     }
 }

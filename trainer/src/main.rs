@@ -108,6 +108,10 @@ struct TrainArgs {
     /// Soft target update rate (DDPG-Keras-Torcs: 0.001).
     #[arg(long, default_value_t = 0.001)]
     tau: f64,
+    /// Q networks in the shared critic: 1, or 2 with the minimum of their
+    /// targets (clipped double Q; TD3 always uses 2).
+    #[arg(long, default_value_t = 1)]
+    critics: usize,
     /// Rewards are multiplied by this in the TD target.
     #[arg(long, default_value_t = 0.01)]
     reward_scale: f32,
@@ -215,6 +219,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             gamma: a.gamma,
             tau: a.tau,
             reward_scale: a.reward_scale,
+            critics: a.critics.max(1),
             ..AgentConfig::default()
         },
         noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },

@@ -10,11 +10,16 @@ use tch::{Device, Kind, Tensor};
 /// Every weight and bias lives in one flat leaf tensor, and the layers are
 /// views into it: backward fills one flat gradient, and an Adam step or a
 /// soft target update is a handful of operations on one tensor instead of
-/// a handful per layer (at batch 32 the update is bound by the number of
-/// libtorch calls, not by arithmetic).
+/// a handful per layer.
+///
+/// Weights are stored transposed, `W^T` as `[in, out]` row-major, so that
+/// the forward is `b + x W^T` on a contiguous right-hand matrix: MKL's
+/// small-batch product is up to twice as fast that way round than
+/// `x W^T` through a transposed view (what `linear` runs). Checkpoints and
+/// the model file keep `W` as `[out, in]`.
 #[derive(Debug)]
 pub struct Mlp {
-    /// All parameters: layer by layer, `W` (`[out, in]`, row-major) then `b`.
+    /// All parameters: layer by layer, `W^T` (`[in, out]`, row-major) then `b`.
     pub flat: Tensor,
     /// `(outputs, inputs)` per layer.
     shapes: Vec<(i64, i64)>,
@@ -41,26 +46,32 @@ impl Mlp {
         Mlp { flat: Tensor::cat(&parts, 0).set_requires_grad(true), shapes, activations }
     }
 
-    /// `(W, b)` per layer: views into [`Mlp::flat`] (gradients flow to it).
-    pub fn layers(&self) -> Vec<(Tensor, Tensor)> {
+    /// `(W^T, b)` per layer, `W^T` as `[in, out]`: views into
+    /// [`Mlp::flat`] (gradients flow to it).
+    pub fn transposed_layers(&self) -> Vec<(Tensor, Tensor)> {
         let mut at = 0;
         self.shapes
             .iter()
             .map(|&(out, inp)| {
-                let w = self.flat.narrow(0, at, out * inp).view([out, inp]);
+                let wt = self.flat.narrow(0, at, out * inp).view([inp, out]);
                 let b = self.flat.narrow(0, at + out * inp, out);
                 at += out * inp + out;
-                (w, b)
+                (wt, b)
             })
             .collect()
+    }
+
+    /// `(W, b)` per layer, `W` as `[out, in]` (a transposed view).
+    pub fn layers(&self) -> Vec<(Tensor, Tensor)> {
+        self.transposed_layers().into_iter().map(|(wt, b)| (wt.tr(), b)).collect()
     }
 
     /// Forward on a batch `[B, in]`.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
-        for ((w, b), act) in self.layers().iter().zip(&self.activations) {
-            // One fused addmm per layer (what torch's nn.Linear runs).
-            h = activate(&h.linear(w, Some(b)), *act);
+        for ((wt, b), act) in self.transposed_layers().iter().zip(&self.activations) {
+            // One fused addmm per layer: b + h W^T.
+            h = activate(&b.addmm(&h, wt), *act);
         }
         h
     }
@@ -107,7 +118,7 @@ impl Mlp {
         self.layers()
             .iter()
             .enumerate()
-            .flat_map(|(i, (w, b))| [(format!("{prefix}.{i}.w"), w.detach().copy()), (format!("{prefix}.{i}.b"), b.detach().copy())])
+            .flat_map(|(i, (w, b))| [(format!("{prefix}.{i}.w"), w.detach().copy().contiguous()), (format!("{prefix}.{i}.b"), b.detach().copy())])
             .collect()
     }
 
@@ -155,6 +166,7 @@ impl Mlp {
                 anyhow::ensure!(w.size() == [out, inp], "layer shape differs: file {out}x{inp}, net {:?}", w.size());
                 let n = (out * inp) as usize;
                 w.copy_(&Tensor::from_slice(&buffer[at..at + n]).view([out, inp]).to_device(w.device()));
+                // (`w` is a transposed view: copy_ writes through it.)
                 at += n;
                 b.copy_(&Tensor::from_slice(&buffer[at..at + out as usize]).to_device(b.device()));
                 at += out as usize;

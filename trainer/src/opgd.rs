@@ -21,7 +21,7 @@ use runtime::obs::{ACTION_DIM, OBS_DIM};
 use tch::{Device, Tensor};
 
 use crate::{
-    agent::{self, Agent, AgentConfig, Losses},
+    agent::{self, Agent, AgentConfig, Critic, Losses},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -32,11 +32,9 @@ pub struct Opgd {
     config: AgentConfig,
     actor: Mlp,
     actor_target: Mlp,
-    critic: Mlp,
-    critic_target: Mlp,
+    critic: Critic,
     grad: Mlp,
     actor_opt: Adam,
-    critic_opt: Adam,
     grad_opt: Adam,
 }
 
@@ -44,7 +42,6 @@ impl Opgd {
     /// Fresh networks.
     pub fn new(config: AgentConfig, device: Device) -> Opgd {
         let actor = agent::actor(&config, device);
-        let critic = agent::critic(&config, device);
         let grad = Mlp::new(
             &agent::widths(OBS_DIM + ACTION_DIM, &config.hidden, ACTION_DIM),
             Activation::Identity,
@@ -52,12 +49,10 @@ impl Opgd {
         );
         Opgd {
             actor_target: actor.copy(),
-            critic_target: critic.copy(),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
-            critic_opt: Adam::new(&critic.parameters(), config.lr_critic),
+            critic: Critic::new(&config, config.critics, device),
             grad_opt: Adam::new(&grad.parameters(), config.lr_critic),
             actor,
-            critic,
             grad,
             config,
         }
@@ -115,7 +110,7 @@ impl Opgd {
 
     /// Line 4 with this agent's critic.
     pub fn q_table(&self, obs: &Tensor, mu: &Tensor) -> (Tensor, Tensor) {
-        q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.forward(sa))
+        q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.q().forward(sa))
     }
 }
 
@@ -172,7 +167,7 @@ impl Agent for Opgd {
     }
 
     fn critic(&self) -> &Mlp {
-        &self.critic
+        self.critic.q()
     }
 
     fn sync_actor_target(&mut self) {
@@ -182,8 +177,8 @@ impl Agent for Opgd {
     fn update(&mut self, batch: &Batch) -> Losses {
         let (gamma, tau, warmup) = (self.config.gamma, self.config.tau, self.config.actor_warmup);
         // Line 6: the critic.
-        let critic_loss =
-            agent::critic_step(&self.critic, &mut self.critic_opt, &self.critic_target, &self.actor_target, batch, gamma);
+        let next_a = tch::no_grad(|| self.actor_target.forward(&batch.next_obs));
+        let critic_loss = self.critic.step(batch, &next_a, gamma);
 
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
         let a = self.actor.forward(&batch.obs);
@@ -195,25 +190,23 @@ impl Agent for Opgd {
         let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);
 
         // Lines 5 and 7: the residual, and the actor along f_grad (detached).
-        let (actor_loss, residual) = self.climb(&batch.obs, &a, &mu, self.critic_opt.t > warmup);
+        let (actor_loss, residual) = self.climb(&batch.obs, &a, &mu, self.critic.updates() > warmup);
 
         self.actor.soft_update_into(&mut self.actor_target, tau);
-        self.critic.soft_update_into(&mut self.critic_target, tau);
+        self.critic.soft_update(tau);
         Losses { critic: critic_loss, actor: actor_loss, grad: grad_loss, orth_residual: residual }
     }
 
     fn export(&self) -> Vec<Network> {
-        vec![agent::policy_network(&self.actor), self.critic.to_export(Role::Q), self.grad.to_export(Role::Grad)]
+        vec![agent::policy_network(&self.actor), self.critic.q().to_export(Role::Q), self.grad.to_export(Role::Grad)]
     }
 
     fn named(&self) -> Vec<(String, Tensor)> {
         let mut v = self.actor.named("actor");
         v.extend(self.actor_target.named("actor_target"));
-        v.extend(self.critic.named("critic"));
-        v.extend(self.critic_target.named("critic_target"));
         v.extend(self.grad.named("grad"));
         v.extend(self.actor_opt.named("actor_opt"));
-        v.extend(self.critic_opt.named("critic_opt"));
+        v.extend(self.critic.named());
         v.extend(self.grad_opt.named("grad_opt"));
         v
     }
@@ -221,11 +214,9 @@ impl Agent for Opgd {
     fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
         self.actor.load("actor", saved)?;
         self.actor_target.load("actor_target", saved)?;
-        self.critic.load("critic", saved)?;
-        self.critic_target.load("critic_target", saved)?;
         self.grad.load("grad", saved)?;
         self.actor_opt.load("actor_opt", saved)?;
-        self.critic_opt.load("critic_opt", saved)?;
+        self.critic.load(saved)?;
         self.grad_opt.load("grad_opt", saved)
     }
 }

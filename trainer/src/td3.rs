@@ -9,7 +9,7 @@ use tch::{Device, Tensor};
 use sim::rng::Rng;
 
 use crate::{
-    agent::{self, Agent, AgentConfig, Losses},
+    agent::{self, Agent, AgentConfig, Critic, Losses},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -20,10 +20,8 @@ pub struct Td3 {
     config: AgentConfig,
     actor: Mlp,
     actor_target: Mlp,
-    critics: [Mlp; 2],
-    critic_targets: [Mlp; 2],
+    critic: Critic,
     actor_opt: Adam,
-    critic_opts: [Adam; 2],
     updates: u64,
     last_actor_loss: f64,
     /// Target smoothing noise comes from this (not torch's generator), so a
@@ -35,17 +33,11 @@ impl Td3 {
     /// Fresh networks.
     pub fn new(config: AgentConfig, device: Device) -> Td3 {
         let actor = agent::actor(&config, device);
-        let critics = [agent::critic(&config, device), agent::critic(&config, device)];
         Td3 {
             actor_target: actor.copy(),
-            critic_targets: [critics[0].copy(), critics[1].copy()],
+            critic: Critic::new(&config, config.critics.max(2), device),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
-            critic_opts: [
-                Adam::new(&critics[0].parameters(), config.lr_critic),
-                Adam::new(&critics[1].parameters(), config.lr_critic),
-            ],
             actor,
-            critics,
             config,
             updates: 0,
             last_actor_loss: 0.0,
@@ -64,7 +56,7 @@ impl Agent for Td3 {
     }
 
     fn critic(&self) -> &Mlp {
-        &self.critics[0]
+        self.critic.q()
     }
 
     fn sync_actor_target(&mut self) {
@@ -77,45 +69,30 @@ impl Agent for Td3 {
         let shape = batch.action.size();
         let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
         let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(batch.action.device());
-        let target = tch::no_grad(|| {
-            let next_a = self.actor_target.forward(&batch.next_obs);
+        // Target policy smoothing: clipped noise on the target action.
+        let next_a = tch::no_grad(|| {
             let smoothing = (normals * noise).clamp(-clip, clip);
-            let next_a = agent::clamp_actions(&(next_a + smoothing));
-            let sa = agent::state_action(&batch.next_obs, &next_a);
-            let next_q = self.critic_targets[0].forward(&sa).minimum(&self.critic_targets[1].forward(&sa));
-            agent::td_target(batch, c.gamma, &next_q)
+            agent::clamp_actions(&(self.actor_target.forward(&batch.next_obs) + smoothing))
         });
-        let sa = agent::state_action(&batch.obs, &batch.action);
-        let mut critic_loss = 0.0;
-        for (critic, opt) in self.critics.iter().zip(self.critic_opts.iter_mut()) {
-            let loss = critic.forward(&sa).mse_loss(&target, tch::Reduction::Mean);
-            opt.minimize(&critic.parameters(), &loss);
-            critic_loss += loss.double_value(&[]) / 2.0;
-        }
+        let critic_loss = self.critic.step(batch, &next_a, c.gamma);
         self.updates += 1;
-        if self.updates % c.td3_delay == 0 && self.critic_opts[0].t > c.actor_warmup {
-            self.last_actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, &self.critics[0], batch, true);
+        if self.updates % c.td3_delay == 0 && self.critic.updates() > c.actor_warmup {
+            self.last_actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, self.critic.q(), batch, true);
             self.actor.soft_update_into(&mut self.actor_target, c.tau);
-            for (critic, target) in self.critics.iter().zip(self.critic_targets.iter_mut()) {
-                critic.soft_update_into(target, c.tau);
-            }
+            self.critic.soft_update(c.tau);
         }
         Losses { critic: critic_loss, actor: self.last_actor_loss, ..Losses::default() }
     }
 
     fn export(&self) -> Vec<Network> {
-        vec![agent::policy_network(&self.actor), self.critics[0].to_export(Role::Q)]
+        vec![agent::policy_network(&self.actor), self.critic.q().to_export(Role::Q)]
     }
 
     fn named(&self) -> Vec<(String, Tensor)> {
         let mut v = self.actor.named("actor");
         v.extend(self.actor_target.named("actor_target"));
-        for i in 0..2 {
-            v.extend(self.critics[i].named(&format!("critic{i}")));
-            v.extend(self.critic_targets[i].named(&format!("critic_target{i}")));
-            v.extend(self.critic_opts[i].named(&format!("critic_opt{i}")));
-        }
         v.extend(self.actor_opt.named("actor_opt"));
+        v.extend(self.critic.named());
         v.push(("td3.updates".into(), Tensor::from_slice(&[self.updates as i64, self.rng.state() as i64])));
         v.push(("td3.last_actor_loss".into(), Tensor::from_slice(&[self.last_actor_loss])));
         v
@@ -124,12 +101,8 @@ impl Agent for Td3 {
     fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
         self.actor.load("actor", saved)?;
         self.actor_target.load("actor_target", saved)?;
-        for i in 0..2 {
-            self.critics[i].load(&format!("critic{i}"), saved)?;
-            self.critic_targets[i].load(&format!("critic_target{i}"), saved)?;
-            self.critic_opts[i].load(&format!("critic_opt{i}"), saved)?;
-        }
         self.actor_opt.load("actor_opt", saved)?;
+        self.critic.load(saved)?;
         let t = crate::nets::find(saved, "td3.updates")?;
         self.updates = t.int64_value(&[0]) as u64;
         self.rng = Rng::from_state(t.int64_value(&[1]) as u64);
