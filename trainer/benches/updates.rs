@@ -35,6 +35,7 @@ fn filled_replay() -> Replay {
 }
 
 fn main() {
+    trainer::keep_freed_memory();
     tch::set_num_threads(1);
     tch::manual_seed(0);
     if std::env::var_os("OPGD_BENCH_FORWARD_ONLY").is_none() {

@@ -24,3 +24,20 @@ pub mod plot;
 pub mod replay;
 pub mod td3;
 pub mod train;
+
+/// Tells glibc's allocator to keep freed blocks up to 256 MiB for reuse
+/// instead of returning them to the kernel. libtorch on the CPU allocates
+/// every intermediate tensor with malloc; past the default mmap threshold
+/// each one is a fresh mapping whose pages fault in again on every update
+/// (profiled: 8 % of an OPGD update at batch 256 in page faults). Call once,
+/// before the first tensor; elsewhere than glibc it does nothing.
+pub fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator tunables; called before any
+    // other thread allocates.
+    unsafe {
+        const LIMIT: libc::c_int = 256 << 20;
+        libc::mallopt(libc::M_MMAP_THRESHOLD, LIMIT);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, LIMIT);
+    }
+}

@@ -231,6 +231,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
 
 fn run() -> Result<()> {
     let cli = Cli::parse();
+    trainer::keep_freed_memory();
     tch::set_num_threads(cli.threads.max(1));
     match cli.command {
         Command::Compare { algos, seeds, train } => {

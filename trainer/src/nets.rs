@@ -7,22 +7,15 @@ use tch::{Device, Kind, Tensor};
 
 /// A dense MLP: `y = act(W x + b)` per layer.
 ///
-/// Every weight and bias lives in one flat leaf tensor, and the layers are
-/// views into it: backward fills one flat gradient, and an Adam step or a
-/// soft target update is a handful of operations on one tensor instead of
-/// a handful per layer.
-///
 /// Weights are stored transposed, `W^T` as `[in, out]` row-major, so that
 /// the forward is `b + x W^T` on a contiguous right-hand matrix: MKL's
-/// small-batch product is up to twice as fast that way round than
-/// `x W^T` through a transposed view (what `linear` runs). Checkpoints and
-/// the model file keep `W` as `[out, in]`.
+/// small-batch product is faster that way round than through a transposed
+/// view (what `linear` runs). Checkpoints and the model file keep `W` as
+/// `[out, in]`.
 #[derive(Debug)]
 pub struct Mlp {
-    /// All parameters: layer by layer, `W^T` (`[in, out]`, row-major) then `b`.
-    pub flat: Tensor,
-    /// `(outputs, inputs)` per layer.
-    shapes: Vec<(i64, i64)>,
+    /// `(W^T, b)` per layer, `W^T` as `[in, out]`.
+    transposed: Vec<(Tensor, Tensor)>,
     /// Activation per layer.
     pub activations: Vec<Activation>,
 }
@@ -33,43 +26,27 @@ impl Mlp {
     /// +-3e-3 (Lillicrap et al.: outputs start near zero).
     pub fn new(widths: &[i64], head: Activation, device: Device) -> Mlp {
         let n = widths.len() - 1;
-        let mut parts = Vec::new();
-        let mut shapes = Vec::new();
+        let mut transposed = Vec::new();
         let mut activations = Vec::new();
         for (i, w) in widths.windows(2).enumerate() {
             let bound = if i + 1 == n { 3e-3 } else { 1.0 / (w[0] as f64).sqrt() };
-            parts.push((Tensor::rand([w[1] * w[0]], (Kind::Float, device)) * 2.0 - 1.0) * bound);
-            parts.push((Tensor::rand([w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound);
-            shapes.push((w[1], w[0]));
+            let weight = (Tensor::rand([w[0], w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
+            let bias = (Tensor::rand([w[1]], (Kind::Float, device)) * 2.0 - 1.0) * bound;
+            transposed.push((weight.set_requires_grad(true), bias.set_requires_grad(true)));
             activations.push(if i + 1 == n { head } else { Activation::Relu });
         }
-        Mlp { flat: Tensor::cat(&parts, 0).set_requires_grad(true), shapes, activations }
-    }
-
-    /// `(W^T, b)` per layer, `W^T` as `[in, out]`: views into
-    /// [`Mlp::flat`] (gradients flow to it).
-    pub fn transposed_layers(&self) -> Vec<(Tensor, Tensor)> {
-        let mut at = 0;
-        self.shapes
-            .iter()
-            .map(|&(out, inp)| {
-                let wt = self.flat.narrow(0, at, out * inp).view([inp, out]);
-                let b = self.flat.narrow(0, at + out * inp, out);
-                at += out * inp + out;
-                (wt, b)
-            })
-            .collect()
+        Mlp { transposed, activations }
     }
 
     /// `(W, b)` per layer, `W` as `[out, in]` (a transposed view).
     pub fn layers(&self) -> Vec<(Tensor, Tensor)> {
-        self.transposed_layers().into_iter().map(|(wt, b)| (wt.tr(), b)).collect()
+        self.transposed.iter().map(|(wt, b)| (wt.tr(), b.shallow_clone())).collect()
     }
 
     /// Forward on a batch `[B, in]`.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
-        for ((wt, b), act) in self.transposed_layers().iter().zip(&self.activations) {
+        for ((wt, b), act) in self.transposed.iter().zip(&self.activations) {
             // One fused addmm per layer: b + h W^T.
             h = activate(&b.addmm(&h, wt), *act);
         }
@@ -85,20 +62,28 @@ impl Mlp {
         })
     }
 
-    /// The parameters an optimizer steps: the one flat tensor.
+    /// Every parameter, in order.
     pub fn parameters(&self) -> Vec<&Tensor> {
-        vec![&self.flat]
+        self.transposed.iter().flat_map(|(w, b)| [w, b]).collect()
     }
 
     /// A detached copy (a target network).
     pub fn copy(&self) -> Mlp {
-        Mlp { flat: self.flat.detach().copy(), shapes: self.shapes.clone(), activations: self.activations.clone() }
+        let transposed = self
+            .transposed
+            .iter()
+            .map(|(w, b)| (w.detach().copy().set_requires_grad(false), b.detach().copy().set_requires_grad(false)))
+            .collect();
+        Mlp { transposed, activations: self.activations.clone() }
     }
 
-    /// `target <- tau * self + (1 - tau) * target`, in place (one `lerp_`).
+    /// `target <- tau * self + (1 - tau) * target`, in place (`lerp_`).
     pub fn soft_update_into(&self, target: &mut Mlp, tau: f64) {
         tch::no_grad(|| {
-            let _ = target.flat.lerp_(&self.flat, tau);
+            for ((w, b), (tw, tb)) in self.transposed.iter().zip(target.transposed.iter_mut()) {
+                let _ = tw.lerp_(w, tau);
+                let _ = tb.lerp_(b, tau);
+            }
         });
     }
 
@@ -107,9 +92,13 @@ impl Mlp {
     /// dQ/da, not dQ/dtheta_Q, whose weight gradients cost as much as the
     /// critic's own backward pass.
     pub fn frozen<T>(&self, f: impl FnOnce() -> T) -> T {
-        let _ = self.flat.set_requires_grad(false);
+        for p in self.parameters() {
+            let _ = p.set_requires_grad(false);
+        }
         let out = f();
-        let _ = self.flat.set_requires_grad(true);
+        for p in self.parameters() {
+            let _ = p.set_requires_grad(true);
+        }
         out
     }
 
@@ -158,7 +147,7 @@ impl Mlp {
     pub fn load_export(&mut self, net: &export::LoadedNetwork, buffer: &[f32]) -> anyhow::Result<()> {
         anyhow::ensure!(net.layout == export::WeightLayout::RowMajor, "weights must be loaded row-major (export::load)");
         let shapes = net.layers();
-        anyhow::ensure!(shapes.len() == self.shapes.len(), "layer count differs");
+        anyhow::ensure!(shapes.len() == self.transposed.len(), "layer count differs");
         let mut at = net.offset;
         tch::no_grad(|| {
             for ((mut w, mut b), shape) in self.layers().into_iter().zip(shapes) {
@@ -229,13 +218,17 @@ impl Adam {
 
     /// Zeroes the gradients, runs `loss.backward()`, and steps.
     ///
-    /// Every moment and parameter is updated in place; per parameter the
-    /// step builds two temporaries (g^2 and the denominator), where the
-    /// textbook expression builds about ten full-size tensors.
+    /// On the CPU the step is one fused pass over each parameter tensor
+    /// ([`adam_fused`]): profiled, torch's per-parameter Adam (about ten
+    /// element-wise kernels, `sqrt` the slowest) was 40 % of a batch-32
+    /// DDPG update in PyTorch. Elsewhere (CUDA) it runs as in-place tensor
+    /// operations.
     pub fn minimize(&mut self, params: &[&Tensor], loss: &Tensor) {
+        // The fused pass leaves each gradient zeroed after reading it; only
+        // the others need zeroing before the backward pass.
         for p in params {
             let mut g = p.grad();
-            if g.defined() {
+            if g.defined() && !fusable(p, &g) {
                 let _ = g.zero_();
             }
         }
@@ -246,6 +239,24 @@ impl Adam {
             for ((p, m), v) in params.iter().zip(&mut self.m).zip(&mut self.v) {
                 let g = p.grad();
                 if !g.defined() {
+                    continue;
+                }
+                if fusable(p, &g) && fusable(p, m) && fusable(p, v) {
+                    // SAFETY: four distinct contiguous f32 CPU tensors of
+                    // the same length (a parameter, its gradient and its
+                    // two moments never share storage); no other reference
+                    // reads or writes them during the call (no backward
+                    // pass runs inside no_grad).
+                    unsafe {
+                        let n = p.numel();
+                        adam_fused(
+                            std::slice::from_raw_parts_mut(p.data_ptr() as *mut f32, n),
+                            std::slice::from_raw_parts_mut(g.data_ptr() as *mut f32, n),
+                            std::slice::from_raw_parts_mut(m.data_ptr() as *mut f32, n),
+                            std::slice::from_raw_parts_mut(v.data_ptr() as *mut f32, n),
+                            AdamStep { lr: self.lr, c1, c2 },
+                        );
+                    }
                     continue;
                 }
                 // m <- b1 m + (1 - b1) g;  v <- b2 v + (1 - b2) g^2.
@@ -281,5 +292,38 @@ impl Adam {
         }
         self.t = find(saved, &format!("{prefix}.t"))?.int64_value(&[0]);
         Ok(())
+    }
+}
+
+/// Whether `t` can take part in [`adam_fused`] for parameter `p`: a
+/// contiguous f32 CPU tensor of the same length.
+fn fusable(p: &Tensor, t: &Tensor) -> bool {
+    [p, t].iter().all(|t| t.device() == Device::Cpu && t.kind() == Kind::Float && t.is_contiguous()) && t.numel() == p.numel()
+}
+
+/// One Adam step's scalars: the learning rate and the bias corrections
+/// `1 - beta1^t`, `1 - beta2^t`.
+#[derive(Clone, Copy, Debug)]
+pub struct AdamStep {
+    /// Learning rate.
+    pub lr: f64,
+    /// `1 - beta1^t`.
+    pub c1: f64,
+    /// `1 - beta2^t`.
+    pub c2: f64,
+}
+
+/// Adam in one pass (torch's formula, in f32): `m <- b1 m + (1 - b1) g`,
+/// `v <- b2 v + (1 - b2) g^2`, `p <- p - (lr / c1) m / (sqrt(v) / sqrt(c2) + eps)`;
+/// then `g <- 0`, ready for the next backward pass to accumulate into.
+pub fn adam_fused(p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32], step: AdamStep) {
+    let (b1, b2, eps) = (Adam::BETA1 as f32, Adam::BETA2 as f32, Adam::EPS as f32);
+    let step_size = (step.lr / step.c1) as f32;
+    let inv_sqrt_c2 = (1.0 / step.c2.sqrt()) as f32;
+    for (((p, g), m), v) in p.iter_mut().zip(g.iter_mut()).zip(m.iter_mut()).zip(v.iter_mut()) {
+        *m = b1 * *m + (1.0 - b1) * *g;
+        *v = b2 * *v + (1.0 - b2) * *g * *g;
+        *p -= step_size * *m / (v.sqrt() * inv_sqrt_c2 + eps);
+        *g = 0.0;
     }
 }

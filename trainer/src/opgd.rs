@@ -5,8 +5,9 @@
 //! network `f_grad(s, a)`: R^(S+A) -> R^A, an estimate of dQ/da.
 //!
 //! Per update, on a minibatch of states:
-//! * line 4, the QTable: f_Q at K = 2|A| + 1 actions per state, the policy's
-//!   mu = pi(s) and mu +- delta e_i along the action axes (clipped);
+//! * line 4, the QTable: f_Q at mu +- delta e_i along the action axes
+//!   (clipped) around the policy's mu = pi(s), K = 2|A| probes (the
+//!   design's Q(s, mu) column is never read, so it is not computed);
 //! * line 6, the critic: TD target with target networks, MSE;
 //! * f_grad is fitted (MSE) to the QTable's central differences
 //!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu);
@@ -120,14 +121,16 @@ fn mean_norm(g: &Tensor) -> f64 {
 }
 
 /// Line 4: the QTable of any `q([s, a]) -> [N, 1]`. Returns the probe
-/// actions `[B, K, A]` and their values `[B, K]`, K = 2|A| + 1 (index 0 is
-/// mu, then +e_0, -e_0, +e_1, ...).
+/// actions `[B, K, A]` and their values `[B, K]`, K = 2|A|: +e_0, -e_0,
+/// +e_1, ... around mu. (The design's QTable also holds Q(s, mu); nothing
+/// in the update reads it, so it is not evaluated: a seventh of the
+/// QTable's cost, the largest part of an OPGD update at batch 256.)
 pub fn q_table(obs: &Tensor, mu: &Tensor, delta: f64, q: impl Fn(&Tensor) -> Tensor) -> (Tensor, Tensor) {
     {
         let b = obs.size()[0];
         let a = ACTION_DIM as i64;
         let eye = Tensor::eye(a, (tch::Kind::Float, obs.device())) * delta;
-        let mut probes = vec![mu.shallow_clone()];
+        let mut probes = Vec::new();
         for i in 0..a {
             let e = eye.get(i).unsqueeze(0);
             probes.push(agent::clamp_actions(&(mu + &e)));
@@ -146,7 +149,7 @@ impl Opgd {
     pub fn central_differences(actions: &Tensor, q: &Tensor) -> Tensor {
         let cols: Vec<Tensor> = (0..ACTION_DIM as i64)
             .map(|i| {
-                let (plus, minus) = (1 + 2 * i, 2 + 2 * i);
+                let (plus, minus) = (2 * i, 2 * i + 1);
                 let dq = q.select(1, plus) - q.select(1, minus);
                 let da = actions.select(1, plus).select(1, i) - actions.select(1, minus).select(1, i);
                 // A probe squeezed flat against a bound has no difference.

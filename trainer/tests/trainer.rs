@@ -100,7 +100,7 @@ fn q_table_central_differences_are_the_analytic_gradient() {
     let obs = Tensor::zeros([4, OBS_DIM as i64], (Kind::Float, Device::Cpu));
     let mu = Tensor::from_slice(&[0.0f32, 0.5, 0.1, -0.5, 0.2, 0.8, 0.3, 0.6, 0.2, 0.9, 0.1, 0.5]).view([4, 3]);
     let (actions, q) = q_table(&obs, &mu, 0.05, quadratic_q);
-    assert_eq!(q.size(), [4, 7], "K = 2|A| + 1 probes");
+    assert_eq!(q.size(), [4, 6], "K = 2|A| probes, +-delta along each action axis");
     let g = Opgd::central_differences(&actions, &q);
     let analytic = (&mu - Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3])) * -2.0;
     let err = (g - analytic).abs().max().double_value(&[]);
@@ -240,4 +240,35 @@ fn trains_against_an_scr_server_with_restarts() {
     let lengths: Vec<u32> = metrics.lines().skip(1).filter_map(|l| l.split(',').nth(7)?.parse().ok()).collect();
     assert!(lengths.len() >= 3 && lengths.iter().all(|&n| n <= 100), "{metrics}");
     // The server thread keeps waiting for answers; the process ends it.
+}
+
+#[test]
+fn fused_adam_steps_as_the_textbook_adam() {
+    // Loss sum(c p^2) / 2, so the gradient is c p; the reference runs
+    // Kingma and Ba's formula in f64 beside the trainer's fused f32 pass.
+    let n = 1000;
+    let c: Vec<f32> = (0..n).map(|i| 0.1 + (i % 17) as f32 * 0.3).collect();
+    let start: Vec<f32> = (0..n).map(|i| ((i * 7919) % 1000) as f32 / 500.0 - 0.999).collect();
+    let p = Tensor::from_slice(&start).set_requires_grad(true);
+    let ct = Tensor::from_slice(&c);
+    let lr = 1e-2;
+    let mut opt = trainer::nets::Adam::new(&[&p], lr);
+    let (mut rp, mut m, mut v): (Vec<f64>, Vec<f64>, Vec<f64>) =
+        (start.iter().map(|&x| x as f64).collect(), vec![0.0; n], vec![0.0; n]);
+    for t in 1..=20 {
+        let loss = (&ct * p.square()).sum(Kind::Float) * 0.5;
+        opt.minimize(&[&p], &loss);
+        for i in 0..n {
+            let g = c[i] as f64 * rp[i];
+            m[i] = 0.9 * m[i] + 0.1 * g;
+            v[i] = 0.999 * v[i] + 0.001 * g * g;
+            let (mh, vh) = (m[i] / (1.0 - 0.9f64.powi(t)), v[i] / (1.0 - 0.999f64.powi(t)));
+            rp[i] -= lr * mh / (vh.sqrt() + 1e-8);
+        }
+    }
+    let got = Vec::<f32>::try_from(p.detach()).unwrap();
+    let worst = got.iter().zip(&rp).map(|(a, b)| (*a as f64 - b).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-5, "fused Adam strays from the formula by {worst}");
+    let moved = got.iter().zip(&start).filter(|(a, b)| a != b).count();
+    assert_eq!(moved, n, "every parameter stepped");
 }
