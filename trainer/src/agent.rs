@@ -50,6 +50,11 @@ pub struct AgentConfig {
     /// (README, "Learning from scratch"). TD3 always has 2.
     #[serde(default = "one")]
     pub critics: usize,
+    /// Initial bias of the actor's brake output (before its sigmoid). 0
+    /// starts a fresh policy at brake 0.5 against accel 0.5, a car that
+    /// never leaves the grid; -3 starts it at brake 0.05.
+    #[serde(default)]
+    pub brake_bias: f64,
 }
 
 fn one() -> usize {
@@ -72,6 +77,7 @@ impl Default for AgentConfig {
             td3_delay: 2,
             actor_warmup: 0,
             critics: 1,
+            brake_bias: 0.0,
         }
     }
 }
@@ -123,9 +129,14 @@ pub fn widths(inputs: usize, hidden: &[i64], outputs: usize) -> Vec<i64> {
     w
 }
 
-/// The actor `pi(s)`: tanh steer, sigmoid accel and brake.
+/// The actor `pi(s)`: tanh steer, sigmoid accel and brake; the brake's
+/// output starts at `config.brake_bias`.
 pub fn actor(config: &AgentConfig, device: Device) -> Mlp {
-    Mlp::new(&widths(OBS_DIM, &config.hidden, ACTION_DIM), Activation::SteerPedals, device)
+    let actor = Mlp::new(&widths(OBS_DIM, &config.hidden, ACTION_DIM), Activation::SteerPedals, device);
+    if config.brake_bias != 0.0 {
+        actor.set_output_bias(2, config.brake_bias);
+    }
+    actor
 }
 
 /// A critic `Q(s, a)` on the concatenated state and action. (DDPG-Keras-Torcs

@@ -13,28 +13,74 @@ use crate::{
     train::{train, Algo, TrainConfig},
 };
 
-/// One run's numbers, read back from its `metrics.csv`.
+/// One run's numbers, read back from its `metrics.csv` and `evals.csv`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSummary {
     /// Algorithm.
     pub algo: Algo,
     /// Seed.
     pub seed: u64,
-    /// Mean return of the last 10 episodes.
+    /// Mean training return over the last 10 % of the run's ticks.
     pub final_return: f64,
+    /// The best 10-episode mean return of the run.
+    pub best_return: f64,
     /// Fastest lap completed during training, s.
     pub best_lap: Option<f64>,
-    /// Environment steps when an episode first completed a lap.
-    pub first_lap_step: Option<u64>,
+    /// Environment ticks at the first clean 2-lap evaluation.
+    pub first_clean_eval: Option<u64>,
     /// Wall time, s.
     pub wall_s: f64,
     /// The final policy driven by the runtime for 2 laps without noise, per
     /// refinement step count K (0, and 1 and 3 with OPGD's f_grad).
     pub eval: Vec<(u32, EvalResult)>,
+    /// The evaluation-best policy (`best.model`) driven the same way, K = 0.
+    pub best_eval: Option<EvalResult>,
+}
+
+impl RunSummary {
+    /// No collapse: the last 10 % of the run returns at least 80 % of its
+    /// best 10-episode mean.
+    pub fn stable(&self) -> bool {
+        self.best_return > 0.0 && self.final_return >= 0.8 * self.best_return
+    }
+
+    /// The final policy's result with K = 0.
+    pub fn final_eval(&self) -> Option<&EvalResult> {
+        self.eval.iter().find(|e| e.0 == 0).map(|e| &e.1)
+    }
 }
 
 /// Refinement step counts measured on every final policy that has f_grad.
 pub const REFINE_STEPS: [u32; 3] = [0, 1, 3];
+
+/// Reads back a finished run folder and drives its final (and
+/// evaluation-best) policy with the runtime on `track`.
+pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSummary> {
+    let episodes = metrics::read(&dir.join("metrics.csv"))?;
+    let evals = crate::train::read_evals(dir)?;
+    let model = std::fs::read(dir.join("policy.model"))?;
+    let ks: &[u32] = if algo == Algo::Opgd { &REFINE_STEPS } else { &REFINE_STEPS[..1] };
+    let eval = ks.iter().map(|&k| Ok((k, evaluate(&model, track, 2, 12_000, Some(k))?))).collect::<Result<Vec<_>>>()?;
+    let best_eval = match std::fs::read(dir.join("best.model")) {
+        Ok(bytes) => Some(evaluate(&bytes, track, 2, 12_000, Some(0))?),
+        Err(_) => None,
+    };
+    let last_ticks = episodes.last().map_or(0, |e| e.ticks);
+    let tail: Vec<f64> = episodes.iter().filter(|e| e.ticks as f64 >= 0.9 * last_ticks as f64).map(|e| e.ret).collect();
+    let returns: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
+    let best_return = returns.windows(10.min(returns.len()).max(1)).map(|w| w.iter().sum::<f64>() / w.len() as f64).fold(f64::NEG_INFINITY, f64::max);
+    Ok(RunSummary {
+        algo,
+        seed,
+        final_return: mean(&tail),
+        best_return,
+        best_lap: episodes.iter().filter_map(|e| e.lap_time).reduce(f64::min),
+        first_clean_eval: evals.iter().find(|e| e.clean && e.laps >= 2).map(|e| e.ticks),
+        wall_s: episodes.last().map_or(0.0, |e| e.wall_s),
+        eval,
+        best_eval,
+    })
+}
 
 /// Trains `algos` x `seeds` from `base` into `out/TRACK__ALGO__SEED` and
 /// writes `out/summary.md`, `out/reward.png` and `out/loss.png`.
@@ -46,28 +92,13 @@ pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, devic
             let dir = out.join(format!("{}__{:?}__{seed}", base.track, algo).to_lowercase());
             let config = TrainConfig { algo, seed, ..base.clone() };
             eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
-            let outcome = train(&config, &dir, false, device, true)?;
-            let episodes = metrics::read(&dir.join("metrics.csv"))?;
-            let model = std::fs::read(&outcome.model)?;
-            let ks: &[u32] = if algo == Algo::Opgd { &REFINE_STEPS } else { &REFINE_STEPS[..1] };
-            let eval = ks
-                .iter()
-                .map(|&k| Ok((k, evaluate(&model, &base.track, 2, 12_000, Some(k))?)))
-                .collect::<Result<Vec<_>>>()?;
-            runs.push(RunSummary {
-                algo,
-                seed,
-                final_return: outcome.final_return,
-                best_lap: episodes.iter().filter_map(|e| e.lap_time).reduce(f64::min),
-                first_lap_step: episodes.iter().find(|e| e.laps > 0).map(|e| e.step),
-                wall_s: outcome.wall_s,
-                eval,
-            });
-            curves.push((algo, episodes));
+            train(&config, &dir, false, device, true)?;
+            runs.push(summarize(algo, seed, &dir, &base.track)?);
+            curves.push((algo, metrics::read(&dir.join("metrics.csv"))?));
         }
     }
     std::fs::write(out.join("summary.md"), summary_markdown(base, &runs))?;
-    plot::figure2(&curves, base.steps, out)?;
+    plot::figure2(&curves, out)?;
     Ok(runs)
 }
 
@@ -77,34 +108,75 @@ fn algos_of(runs: &[RunSummary]) -> Vec<Algo> {
     algos
 }
 
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-    (mean, var.sqrt())
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-/// The summary table.
+/// `mean [lo, hi]` with the 95 % bootstrap interval, or `-`.
+fn with_ci(v: &[f64], digits: usize) -> String {
+    match metrics::bootstrap_mean_ci(v) {
+        Some((lo, hi)) => format!("{:.digits$} [{lo:.digits$}, {hi:.digits$}]", mean(v)),
+        None => "-".into(),
+    }
+}
+
+/// Flying laps of the clean 2-lap results among `evals`.
+fn clean_flying_laps<'a>(evals: impl Iterator<Item = &'a EvalResult>) -> Vec<f64> {
+    evals.filter(|e| e.laps >= 2 && e.off_track_ticks == 0).filter_map(|e| e.lap_times.get(1).copied()).collect()
+}
+
+/// The summary tables, ready to paste.
 pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
     let mut md = String::new();
-    let _ = writeln!(md, "# Comparison on {} ({} steps per run, env {})\n", base.track, base.steps, base.env);
-    let _ = writeln!(md, "| algorithm | seeds | final return (mean +- std of last 10 episodes) | best lap | steps to first lap | wall time |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "# Comparison on {} ({} steps of {} ticks per run, env {})\n",
+        base.track, base.steps, base.action_repeat.max(1), base.env
+    );
+    let _ = writeln!(md, "Means over seeds with 95 % bootstrap confidence intervals. Final return: mean training return over the last 10 % of the run; stable: that is at least 80 % of the run's best 10-episode mean. Policies driven by the runtime for 2 laps of {} without noise; clean: |trackPos| <= 1 on every tick.\n", base.track);
+    let _ = writeln!(md, "| algorithm | seeds | final return | stable | final policy clean | its flying lap | eval-best clean | its flying lap | ticks to first clean eval | wall time |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for algo in algos_of(runs) {
         let rs: Vec<&RunSummary> = runs.iter().filter(|r| r.algo == algo).collect();
-        let (m, s) = mean_std(&rs.iter().map(|r| r.final_return).collect::<Vec<_>>());
-        let best = rs.iter().filter_map(|r| r.best_lap).reduce(f64::min).map_or("-".into(), |b| format!("{b:.3} s"));
-        let mut firsts: Vec<u64> = rs.iter().filter_map(|r| r.first_lap_step).collect();
+        let returns: Vec<f64> = rs.iter().map(|r| r.final_return).collect();
+        let stable = rs.iter().filter(|r| r.stable()).count();
+        let finals = clean_flying_laps(rs.iter().filter_map(|r| r.final_eval()));
+        let bests = clean_flying_laps(rs.iter().filter_map(|r| r.best_eval.as_ref()));
+        let with_best = rs.iter().filter(|r| r.best_eval.is_some()).count();
+        let mut firsts: Vec<u64> = rs.iter().filter_map(|r| r.first_clean_eval).collect();
         firsts.sort();
-        let first = if firsts.is_empty() {
-            "never".to_string()
-        } else {
-            format!("{} (median of {} of {})", firsts[firsts.len() / 2], firsts.len(), rs.len())
-        };
-        let wall: f64 = rs.iter().map(|r| r.wall_s).sum::<f64>() / rs.len().max(1) as f64;
-        let _ = writeln!(md, "| {algo:?} | {} | {m:.0} +- {s:.0} | {best} | {first} | {wall:.0} s |", rs.len());
+        let first = if firsts.is_empty() { "never".to_string() } else { format!("{} (median of {})", firsts[firsts.len() / 2], firsts.len()) };
+        let wall: Vec<f64> = rs.iter().map(|r| r.wall_s).collect();
+        let n = rs.len();
+        let _ = writeln!(
+            md,
+            "| {} | {n} | {} | {stable} of {n} | {} of {n} | {} | {} of {with_best} | {} | {first} | {:.0} s |",
+            format!("{algo:?}").to_uppercase(),
+            with_ci(&returns, 0),
+            finals.len(),
+            with_ci(&finals, 3),
+            bests.len(),
+            with_ci(&bests, 3),
+            mean(&wall),
+        );
     }
-    let _ = writeln!(md, "\nFinal policies driven by the runtime, 2 laps without noise (K: action refinement steps through f_grad):\n");
+    let pick = |algo| runs.iter().filter(move |r: &&RunSummary| r.algo == algo);
+    let (opgd, ddpg): (Vec<&RunSummary>, Vec<&RunSummary>) = (pick(Algo::Opgd).collect(), pick(Algo::Ddpg).collect());
+    if !opgd.is_empty() && !ddpg.is_empty() {
+        let _ = writeln!(md, "\nOPGD minus DDPG (95 % bootstrap interval of the difference of the means; lap times over the clean runs only):\n");
+        let _ = writeln!(md, "| quantity | OPGD - DDPG |\n|---|---|");
+        let diff = |a: &[f64], b: &[f64], digits: usize| match metrics::bootstrap_difference_ci(a, b) {
+            Some((lo, hi)) => format!("{:.digits$} [{lo:.digits$}, {hi:.digits$}]", mean(a) - mean(b)),
+            None => "- (no data on one side)".into(),
+        };
+        let returns = |rs: &[&RunSummary]| rs.iter().map(|r| r.final_return).collect::<Vec<_>>();
+        let _ = writeln!(md, "| final return | {} |", diff(&returns(&opgd), &returns(&ddpg), 0));
+        let finals = |rs: &[&RunSummary]| clean_flying_laps(rs.iter().filter_map(|r| r.final_eval()));
+        let _ = writeln!(md, "| flying lap of the final policy, s | {} |", diff(&finals(&opgd), &finals(&ddpg), 3));
+        let bests = |rs: &[&RunSummary]| clean_flying_laps(rs.iter().filter_map(|r| r.best_eval.as_ref()));
+        let _ = writeln!(md, "| flying lap of the evaluation-best policy, s | {} |", diff(&bests(&opgd), &bests(&ddpg), 3));
+    }
+    let _ = writeln!(md, "\nFinal policies by refinement steps K through f_grad (OPGD only has f_grad):\n");
     let _ = writeln!(md, "| algorithm | K | clean 2-lap runs | mean flying lap of those | best lap | mean off-track ticks |");
     let _ = writeln!(md, "|---|---|---|---|---|---|");
     for algo in algos_of(runs) {
@@ -114,12 +186,11 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
             if evals.is_empty() {
                 continue;
             }
-            let clean: Vec<&&EvalResult> = evals.iter().filter(|e| e.laps >= 2 && e.off_track_ticks == 0).collect();
-            let flying: Vec<f64> = clean.iter().filter_map(|e| e.lap_times.get(1).copied()).collect();
-            let mean_flying = if flying.is_empty() { "-".into() } else { format!("{:.3} s", mean_std(&flying).0) };
+            let flying = clean_flying_laps(evals.iter().copied());
+            let mean_flying = if flying.is_empty() { "-".into() } else { format!("{:.3} s", mean(&flying)) };
             let best = evals.iter().filter_map(|e| e.best_lap).reduce(f64::min).map_or("-".into(), |b| format!("{b:.3} s"));
             let off = evals.iter().map(|e| e.off_track_ticks as f64).sum::<f64>() / evals.len() as f64;
-            let _ = writeln!(md, "| {algo:?} | {k} | {} of {} | {mean_flying} | {best} | {off:.0} |", clean.len(), evals.len());
+            let _ = writeln!(md, "| {} | {k} | {} of {} | {mean_flying} | {best} | {off:.0} |", format!("{algo:?}").to_uppercase(), flying.len(), evals.len());
         }
     }
     md
@@ -141,8 +212,7 @@ pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
         }
     }
     anyhow::ensure!(!runs.is_empty(), "{}: no TRACK__ALGO__SEED run folders with a metrics.csv", dir.display());
-    let steps = runs.iter().filter_map(|r| r.1.last()).map(|e| e.step).max().unwrap_or(1);
-    plot::figure2(&runs, steps, dir)?;
+    plot::figure2(&runs, dir)?;
     written.extend([dir.join("reward.png"), dir.join("loss.png")]);
     Ok(written)
 }

@@ -112,6 +112,10 @@ struct TrainArgs {
     /// targets (clipped double Q; TD3 always uses 2).
     #[arg(long, default_value_t = 1)]
     critics: usize,
+    /// Initial bias of the actor's brake output (0: brake 0.5 at the start,
+    /// -3: 0.05).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    brake_bias: f64,
     /// Rewards are multiplied by this in the TD target.
     #[arg(long, default_value_t = 0.01)]
     reward_scale: f32,
@@ -127,12 +131,22 @@ struct TrainArgs {
     /// Hidden layer widths, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "300,600")]
     hidden: Vec<i64>,
+    /// Exploration noise: ornstein-uhlenbeck (DDPG-Keras-Torcs) or gaussian
+    /// (the policy's action plus --gaussian-sigma N(0, 1)).
+    #[arg(long, value_enum, default_value = "ornstein-uhlenbeck")]
+    noise: trainer::noise::NoiseKind,
+    /// Gaussian noise: spread of steer, accel, brake.
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.2")]
+    gaussian_sigma: Vec<f32>,
     /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5).
     #[arg(long, default_value_t = 1e-5)]
     noise_decay: f64,
     /// Exploration epsilon at step 0 (DDPG-Keras-Torcs: 1).
     #[arg(long, default_value_t = 1.0)]
     noise_start: f64,
+    /// Exploration epsilon never falls below this.
+    #[arg(long, default_value_t = 0.0)]
+    noise_floor: f64,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -220,9 +234,17 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             tau: a.tau,
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
+            brake_bias: a.brake_bias,
             ..AgentConfig::default()
         },
-        noise: Noise { decay: a.noise_decay, start: a.noise_start, ..Noise::default() },
+        noise: Noise {
+            kind: a.noise,
+            gaussian_sigma: [0, 1, 2].map(|i| a.gaussian_sigma.get(i).copied().unwrap_or(Noise::default().gaussian_sigma[i])),
+            decay: a.noise_decay,
+            start: a.noise_start,
+            floor: a.noise_floor,
+            ..Noise::default()
+        },
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,
         eval_every: a.eval_every,

@@ -18,6 +18,8 @@ pub struct Episode {
     pub actor_loss: f64,
     /// Mean OPGD orthogonality residual (0 for the other algorithms).
     pub orth_residual: f64,
+    /// Mean OPGD f_grad loss (0 for the other algorithms).
+    pub grad_loss: f64,
     /// Laps completed.
     pub laps: u32,
     /// Last lap time, s, when a lap was completed.
@@ -45,8 +47,8 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
         ["step", "return", "critic_loss", "actor_loss", "orth_residual", "laps", "lap_time"].map(column);
     let (step, ret, critic, actor, orth, laps, lap_time) = (step?, ret?, critic?, actor?, orth?, laps?, lap_time?);
     // Columns later versions added: optional.
-    let [ticks, wall_s, q_estimate, mc_return] =
-        ["ticks", "wall_s", "q_estimate", "mc_return"].map(|name| header.iter().position(|h| *h == name));
+    let [ticks, wall_s, q_estimate, mc_return, grad_loss] =
+        ["ticks", "wall_s", "q_estimate", "mc_return", "grad_loss"].map(|name| header.iter().position(|h| *h == name));
     let mut episodes = Vec::new();
     for (n, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
@@ -63,6 +65,7 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
             critic_loss: f[critic].parse().with_context(|| bad(critic))?,
             actor_loss: f[actor].parse().with_context(|| bad(actor))?,
             orth_residual: f[orth].parse().with_context(|| bad(orth))?,
+            grad_loss: optional(grad_loss)?,
             laps: f[laps].parse().with_context(|| bad(laps))?,
             lap_time: if f[lap_time].is_empty() { None } else { Some(f[lap_time].parse().with_context(|| bad(lap_time))?) },
             ticks: match ticks {
@@ -75,4 +78,38 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
         });
     }
     Ok(episodes)
+}
+
+/// Resamples in the bootstrap intervals (percentile method, fixed seed, so
+/// a summary is reproducible).
+const RESAMPLES: usize = 2000;
+
+/// The 95 % bootstrap confidence interval of the mean of `values`; `None`
+/// when there are none.
+pub fn bootstrap_mean_ci(values: &[f64]) -> Option<(f64, f64)> {
+    bootstrap(&[values], |means| means[0])
+}
+
+/// The 95 % bootstrap confidence interval of `mean(a) - mean(b)` for two
+/// independent samples; `None` when either is empty.
+pub fn bootstrap_difference_ci(a: &[f64], b: &[f64]) -> Option<(f64, f64)> {
+    bootstrap(&[a, b], |means| means[0] - means[1])
+}
+
+fn bootstrap(samples: &[&[f64]], statistic: impl Fn(&[f64]) -> f64) -> Option<(f64, f64)> {
+    if samples.iter().any(|s| s.is_empty()) {
+        return None;
+    }
+    let mut rng = sim::rng::Rng::new(0xB007);
+    let mut stats: Vec<f64> = (0..RESAMPLES)
+        .map(|_| {
+            let means: Vec<f64> = samples
+                .iter()
+                .map(|s| (0..s.len()).map(|_| s[rng.below(s.len())]).sum::<f64>() / s.len() as f64)
+                .collect();
+            statistic(&means)
+        })
+        .collect();
+    stats.sort_by(f64::total_cmp);
+    Some((stats[RESAMPLES * 25 / 1000], stats[RESAMPLES * 975 / 1000 - 1]))
 }

@@ -62,6 +62,14 @@ impl Mlp {
         })
     }
 
+    /// Sets output `index`'s bias in the last layer.
+    pub fn set_output_bias(&self, index: i64, value: f64) {
+        tch::no_grad(|| {
+            let (_, b) = self.transposed.last().expect("at least one layer");
+            let _ = b.shallow_clone().get(index).fill_(value);
+        });
+    }
+
     /// Every parameter, in order.
     pub fn parameters(&self) -> Vec<&Tensor> {
         self.transposed.iter().flat_map(|(w, b)| [w, b]).collect()

@@ -1,14 +1,39 @@
-//! Exploration noise, shared by all three algorithms so they compare fairly:
-//! DDPG-Keras-Torcs's per-action "Ornstein-Uhlenbeck" term
-//! `theta (mu - a) + sigma N(0, 1)`, pulled toward each action's `mu`,
-//! scaled by epsilon that falls by 1/100000 per step.
+//! Exploration noise, shared by all three algorithms so they compare fairly,
+//! scaled by epsilon that falls linearly per step (DDPG-Keras-Torcs: by
+//! 1/100000), in one of two forms:
+//!
+//! * [`NoiseKind::OrnsteinUhlenbeck`], DDPG-Keras-Torcs's per-action term
+//!   `theta (mu - a) + sigma N(0, 1)` pulled toward each action's `mu`. With
+//!   its theta of 1 for the pedals and epsilon 1 it *replaces* the policy's
+//!   accel and brake by `mu + sigma N` (accel 0.5 +- 0.1, brake -0.1 +-
+//!   0.05, clipped to 0): from scratch the data then holds no braking at
+//!   all, and the critic cannot learn what braking is worth;
+//! * [`NoiseKind::Gaussian`], the policy's action plus `sigma_g N(0, 1)`
+//!   per action (Fujimoto et al., CleanRL): the policy always acts, the
+//!   noise only perturbs it.
 
 use runtime::obs::ACTION_DIM;
 use sim::rng::Rng;
 
+/// Which exploration noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+pub enum NoiseKind {
+    /// DDPG-Keras-Torcs's pull toward per-action means.
+    #[default]
+    OrnsteinUhlenbeck,
+    /// Additive Gaussian noise on the policy's action.
+    Gaussian,
+}
+
 /// Per-action noise parameters.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Noise {
+    /// Which form.
+    #[serde(default)]
+    pub kind: NoiseKind,
+    /// Gaussian: spread per action (steer, accel, brake).
+    #[serde(default = "gaussian_sigma")]
+    pub gaussian_sigma: [f32; ACTION_DIM],
     /// Means: steer 0, accel 0.5, brake -0.1 (mostly off).
     pub mu: [f32; ACTION_DIM],
     /// Pull toward the mean: steer 0.6, accel 1.0, brake 1.0.
@@ -28,9 +53,15 @@ fn one() -> f64 {
     1.0
 }
 
+fn gaussian_sigma() -> [f32; ACTION_DIM] {
+    [0.1, 0.2, 0.2]
+}
+
 impl Default for Noise {
     fn default() -> Self {
         Noise {
+            kind: NoiseKind::OrnsteinUhlenbeck,
+            gaussian_sigma: gaussian_sigma(),
             mu: [0.0, 0.5, -0.1],
             theta: [0.6, 1.0, 1.0],
             sigma: [0.3, 0.1, 0.05],
@@ -52,8 +83,13 @@ impl Noise {
         let eps = self.epsilon(step) as f32;
         let mut out = a;
         for i in 0..ACTION_DIM {
-            let ou = self.theta[i] * (self.mu[i] - a[i]) + self.sigma[i] * rng.gauss(0.0, 1.0) as f32;
-            out[i] = a[i] + eps * ou;
+            let n = rng.gauss(0.0, 1.0) as f32;
+            out[i] = a[i]
+                + eps
+                    * match self.kind {
+                        NoiseKind::OrnsteinUhlenbeck => self.theta[i] * (self.mu[i] - a[i]) + self.sigma[i] * n,
+                        NoiseKind::Gaussian => self.gaussian_sigma[i] * n,
+                    };
         }
         runtime::obs::clip_action(out)
     }

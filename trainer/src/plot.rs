@@ -1,8 +1,9 @@
 //! PNG plots of `metrics.csv`: `train.png` for one run (return and losses
 //! against environment steps), and the paper's Figure 2 for a comparison
-//! (`reward.png`; `loss.png`: critic loss, and OPGD's orthogonality
-//! residual; per algorithm the mean across seeds, with the band from the
-//! lowest to the highest seed).
+//! (`reward.png`: return against environment ticks and against wall time;
+//! `loss.png`: critic loss, the critic's overestimation, OPGD's
+//! orthogonality residual and f_grad's loss; per algorithm the mean across
+//! seeds with a 95 % bootstrap confidence band of that mean).
 //!
 //! Labels use a TrueType font read at run time (Debian's fonts-dejavu-core,
 //! which `make` installs, or the file named by `OPGD_PLOT_FONT`), so no font
@@ -17,7 +18,10 @@ use std::{
 use anyhow::{anyhow, Context, Result};
 use plotters::{coord::Shift, prelude::*};
 
-use crate::{metrics::Episode, train::Algo};
+use crate::{
+    metrics::{self, Episode},
+    train::Algo,
+};
 
 const FONT: &str = "sans-serif";
 const FONT_CANDIDATES: [&str; 3] = [
@@ -113,7 +117,8 @@ fn short(v: f64) -> String {
 
 /// Draws one panel: the curves against environment steps `0..x_max`, on a
 /// log axis when `log` and the values span more than a decade.
-fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, curves: &[Curve], log: bool, x_max: f64) -> Result<()> {
+fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, curves: &[Curve], log: bool, x: &XAxis) -> Result<()> {
+    let (x_max, x_desc) = (x.max, x.desc);
     let draw_err = |e: DrawingAreaErrorKind<_>| anyhow!("drawing {title}: {e}");
     let log = log && y_range(curves, true).is_some_and(|r| r.end / r.start > 10.0 + 1e-9);
     let Some(y) = y_range(curves, log) else {
@@ -123,14 +128,14 @@ fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, cu
     let title = if log { format!("{title} (log scale)") } else { title.to_string() };
     let mut builder = ChartBuilder::on(area);
     builder.caption(&title, (FONT, 20)).margin(12).x_label_area_size(36).y_label_area_size(72);
-    let x = 0.0..x_max.max(1.0);
+    let x = 0.0..x_max.max(1e-9);
     // The two axis kinds are different types: one generic body for both.
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
             chart
                 .configure_mesh()
-                .x_desc("environment steps")
+                .x_desc(x_desc)
                 .y_desc(y_desc)
                 .label_style((FONT, 14))
                 .x_label_formatter(&|v| short(*v))
@@ -167,6 +172,12 @@ fn panel(area: &DrawingArea<BitMapBackend, Shift>, title: &str, y_desc: &str, cu
         body!(builder.build_cartesian_2d(x, y).map_err(draw_err)?);
     }
     Ok(())
+}
+
+/// A panel's x axis: what it shows, up to where.
+struct XAxis {
+    desc: &'static str,
+    max: f64,
 }
 
 /// Writes a PNG of `rows` stacked panels of `width` x `row_height` pixels.
@@ -210,7 +221,7 @@ fn color_of(algo: Algo) -> RGBColor {
 /// moving average), critic loss, actor loss and, when the run logged one
 /// (OPGD), the orthogonality residual.
 pub fn train_png(episodes: &[Episode], title: &str, path: &Path) -> Result<()> {
-    let x_max = episodes.last().map_or(1.0, |e| e.step as f64);
+    let x_max = &XAxis { desc: "steps (decisions)", max: episodes.last().map_or(1.0, |e| e.step as f64) };
     let returns = series(episodes, |e| e.ret);
     let has_residual = episodes.iter().any(|e| e.orth_residual > 0.0);
     let color = RGBColor(0, 90, 200);
@@ -241,10 +252,17 @@ pub fn run_png(run: &Path) -> Result<Vec<Episode>> {
     Ok(episodes)
 }
 
-/// Per algorithm, the mean across seeds of `value` in each step bin, with
-/// the lowest and highest seed as its band.
-fn across_seeds(runs: &[(Algo, Vec<Episode>)], algo: Algo, steps: u64, value: &dyn Fn(&Episode) -> Option<f64>) -> Curve {
-    let width = steps.max(1) as f64 / BINS as f64;
+/// Per algorithm, the mean across seeds of `value` in each bin of `x`
+/// (environment ticks or wall time), with the 95 % bootstrap confidence
+/// interval of that mean as its band.
+fn across_seeds(
+    runs: &[(Algo, Vec<Episode>)],
+    algo: Algo,
+    x: &dyn Fn(&Episode) -> f64,
+    x_max: f64,
+    value: &dyn Fn(&Episode) -> Option<f64>,
+) -> Curve {
+    let width = x_max.max(1e-9) / BINS as f64;
     let seeds: Vec<&Vec<Episode>> = runs.iter().filter(|r| r.0 == algo).map(|r| &r.1).collect();
     let mut points = Vec::new();
     let mut band = Vec::new();
@@ -253,47 +271,62 @@ fn across_seeds(runs: &[(Algo, Vec<Episode>)], algo: Algo, steps: u64, value: &d
         let per_seed: Vec<f64> = seeds
             .iter()
             .filter_map(|episodes| {
-                let v: Vec<f64> =
-                    episodes.iter().filter(|e| (from..to).contains(&(e.step as f64)) || (bin + 1 == BINS && e.step as f64 == to)).filter_map(value).collect();
+                let v: Vec<f64> = episodes
+                    .iter()
+                    .filter(|e| (from..to).contains(&x(e)) || (bin + 1 == BINS && x(e) == to))
+                    .filter_map(value)
+                    .filter(|v| v.is_finite())
+                    .collect();
                 (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
             })
             .collect();
         if per_seed.is_empty() {
             continue;
         }
-        let x = (from + to) / 2.0;
+        let mid = (from + to) / 2.0;
         let mean = per_seed.iter().sum::<f64>() / per_seed.len() as f64;
-        points.push((x, mean));
-        band.push((x, per_seed.iter().copied().fold(f64::INFINITY, f64::min), per_seed.iter().copied().fold(f64::NEG_INFINITY, f64::max)));
+        points.push((mid, mean));
+        let (lo, hi) = metrics::bootstrap_mean_ci(&per_seed).unwrap_or((mean, mean));
+        band.push((mid, lo, hi));
     }
-    let label = format!("{} (mean of {} seeds, band: min-max)", format!("{algo:?}").to_uppercase(), seeds.len());
+    let label = format!("{} (mean of {} seeds, 95 % CI)", format!("{algo:?}").to_uppercase(), seeds.len());
     Curve { label, color: color_of(algo), points, band }
 }
 
-/// The paper's Figure 2 for `runs` (algorithm, episodes of one seed) of
-/// `steps` steps each: `reward.png` and `loss.png` in `out`.
-pub fn figure2(runs: &[(Algo, Vec<Episode>)], steps: u64, out: &Path) -> Result<()> {
+/// The paper's Figure 2 for `runs` (algorithm, episodes of one seed):
+/// `reward.png` (return against environment ticks, and against wall time)
+/// and `loss.png` (critic loss, the critic's mean Q minus the return
+/// actually obtained, OPGD's orthogonality residual and f_grad's loss) in
+/// `out`.
+pub fn figure2(runs: &[(Algo, Vec<Episode>)], out: &Path) -> Result<()> {
     let mut algos: Vec<Algo> = runs.iter().map(|r| r.0).collect();
     algos.dedup();
-    let x_max = steps as f64;
-    let curves = |value: &dyn Fn(&Episode) -> Option<f64>| -> Vec<Curve> {
-        algos.iter().map(|&a| across_seeds(runs, a, steps, value)).collect()
+    let last = |f: &dyn Fn(&Episode) -> f64| runs.iter().filter_map(|r| r.1.last()).map(f).filter(|v| v.is_finite()).fold(0.0, f64::max);
+    let ticks = XAxis { desc: "environment steps (20 ms ticks)", max: last(&|e| e.ticks as f64) };
+    let wall = XAxis { desc: "wall time, s", max: last(&|e| e.wall_s) };
+    let curves = |x: &dyn Fn(&Episode) -> f64, x_max: f64, value: &dyn Fn(&Episode) -> Option<f64>| -> Vec<Curve> {
+        algos.iter().map(|&a| across_seeds(runs, a, x, x_max, value)).filter(|c| !c.points.is_empty()).collect()
     };
+    let by_ticks = |value: &dyn Fn(&Episode) -> Option<f64>| curves(&|e| e.ticks as f64, ticks.max, value);
     let reward = out.join("reward.png");
-    figure(&reward, 1, |areas| panel(&areas[0], "episode return", "return", &curves(&|e| Some(e.ret)), false, x_max))
-        .with_context(|| format!("plotting {}", reward.display()))?;
+    figure(&reward, 2, |areas| {
+        panel(&areas[0], "episode return", "return", &by_ticks(&|e| Some(e.ret)), false, &ticks)?;
+        panel(&areas[1], "episode return against wall time", "return", &curves(&|e| e.wall_s, wall.max, &|e| Some(e.ret)), false, &wall)
+    })
+    .with_context(|| format!("plotting {}", reward.display()))?;
     let loss = out.join("loss.png");
-    figure(&loss, 2, |areas| {
-        let critic = curves(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
-        panel(&areas[0], "critic loss", "mean per episode", &critic, true, x_max)?;
+    figure(&loss, 4, |areas| {
+        let critic = by_ticks(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
+        panel(&areas[0], "critic loss", "mean per episode", &critic, true, &ticks)?;
+        let bias = by_ticks(&|e| Some(e.q_estimate - e.mc_return));
+        panel(&areas[1], "critic overestimation: Q(s, a) minus the return obtained", "scaled return", &bias, false, &ticks)?;
         // The actors' own losses are not comparable (-Q for DDPG and TD3, a
         // product with f_grad for OPGD); OPGD's loss curve in the paper's
         // Figure 2 is its orthogonality residual.
-        let residual: Vec<Curve> = curves(&|e| (e.orth_residual > 0.0).then_some(e.orth_residual))
-            .into_iter()
-            .filter(|c| !c.points.is_empty())
-            .collect();
-        panel(&areas[1], "OPGD orthogonality residual", "mean per episode", &residual, true, x_max)
+        let residual = by_ticks(&|e| (e.orth_residual > 0.0).then_some(e.orth_residual));
+        panel(&areas[2], "OPGD orthogonality residual", "mean per episode", &residual, true, &ticks)?;
+        let grad = by_ticks(&|e| (e.grad_loss > 0.0).then_some(e.grad_loss));
+        panel(&areas[3], "OPGD f_grad loss", "mean per episode", &grad, true, &ticks)
     })
     .with_context(|| format!("plotting {}", loss.display()))
 }

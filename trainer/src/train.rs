@@ -151,6 +151,53 @@ struct Progress {
     /// Environment ticks of the finished episodes.
     #[serde(default)]
     ticks: u64,
+    /// Every evaluation so far (written out as `evals.csv`).
+    #[serde(default)]
+    evals: Vec<EvalRow>,
+}
+
+/// One evaluation of the policy during training: 2 laps driven by the
+/// runtime, no noise.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalRow {
+    /// Steps (decisions) of training so far.
+    pub step: u64,
+    /// Environment ticks of training so far.
+    pub ticks: u64,
+    /// Laps completed.
+    pub laps: u32,
+    /// Never off the track (|trackPos| <= 1 on every tick).
+    pub clean: bool,
+    /// The second (flying) lap, s.
+    pub flying_lap: Option<f64>,
+    /// Largest |trackPos|.
+    pub max_abs_track_pos: f64,
+}
+
+/// The columns of `evals.csv`.
+pub const EVALS_HEADER: &str = "step,ticks,laps,clean,flying_lap,max_abs_track_pos";
+
+/// Reads a run's `evals.csv` (empty when the run made no evaluation).
+pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
+    let path = run.join("evals.csv");
+    let Ok(text) = fs::read_to_string(&path) else { return Ok(Vec::new()) };
+    text.lines()
+        .skip(1)
+        .enumerate()
+        .map(|(n, line)| {
+            let f: Vec<&str> = line.split(',').collect();
+            let bad = || format!("{} line {}: {line:?}", path.display(), n + 2);
+            anyhow::ensure!(f.len() == 6, "{}: 6 fields expected", bad());
+            Ok(EvalRow {
+                step: f[0].parse().with_context(bad)?,
+                ticks: f[1].parse().with_context(bad)?,
+                laps: f[2].parse().with_context(bad)?,
+                clean: f[3] == "1",
+                flying_lap: if f[4].is_empty() { None } else { Some(f[4].parse().with_context(bad)?) },
+                max_abs_track_pos: f[5].parse().with_context(bad)?,
+            })
+        })
+        .collect()
 }
 
 /// Builds the agent a config asks for.
@@ -286,7 +333,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         }
         progress.imitated = true;
         if config.eval_every > 0 {
-            keep_if_best(agent.as_ref(), config, &mut progress, out)?;
+            keep_if_best(agent.as_ref(), config, &mut progress, 0, out)?;
         }
     }
     let repeat = config.rules().action_repeat;
@@ -376,7 +423,8 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         }
         bar.set_position(progress.step);
         if config.eval_every > 0 && progress.step % config.eval_every == 0 {
-            keep_if_best(agent.as_ref(), config, &mut progress, out)?;
+            let ticks = progress.ticks + env.ticks() as u64;
+            keep_if_best(agent.as_ref(), config, &mut progress, ticks, out)?;
         }
         if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
             metrics.flush()?;
@@ -449,16 +497,30 @@ impl EpisodeTrace {
 /// Drives 2 laps with the runtime and keeps the model as `best.model` when it
 /// beats the best so far: clean laps (never off the track) first, then less
 /// time for them.
-fn keep_if_best(agent: &dyn Agent, config: &TrainConfig, progress: &mut Progress, out: &Path) -> Result<()> {
+fn keep_if_best(agent: &dyn Agent, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
     let bytes = model_file(agent, config, progress.step, "eval")?;
     let r = crate::eval::evaluate(&bytes, &config.track, 2, 12_000, None)?;
-    let clean_laps = if r.off_track_ticks == 0 { r.laps as f64 } else { 0.0 };
+    let clean = r.off_track_ticks == 0;
+    let clean_laps = if clean { r.laps as f64 } else { 0.0 };
     let score = clean_laps * 1e6 - r.lap_times.iter().sum::<f64>();
     if progress.best_score.is_none_or(|b| score > b) {
         progress.best_score = Some(score);
         write_atomic(&out.join("best.model"), &bytes)?;
     }
-    Ok(())
+    progress.evals.push(EvalRow {
+        step: progress.step,
+        ticks,
+        laps: r.laps,
+        clean,
+        flying_lap: r.lap_times.get(1).copied(),
+        max_abs_track_pos: r.max_abs_track_pos,
+    });
+    let mut csv = format!("{EVALS_HEADER}\n");
+    for e in &progress.evals {
+        let lap = e.flying_lap.map_or(String::new(), |t| format!("{t:.3}"));
+        csv += &format!("{},{},{},{},{lap},{:.4}\n", e.step, e.ticks, e.laps, u8::from(e.clean), e.max_abs_track_pos);
+    }
+    write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
 
 /// The warm start: the runtime's built-in controller drives (with the

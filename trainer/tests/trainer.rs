@@ -188,6 +188,7 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
                 critic_loss: 1.0 / i as f64,
                 actor_loss: -(i as f64),
                 orth_residual: 0.0,
+                grad_loss: 0.0,
                 laps: 0,
                 lap_time: None,
                 ticks: i * 100,
@@ -200,9 +201,9 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
     let dir = run_dir("figure2");
     std::fs::create_dir_all(&dir).unwrap();
     let runs = vec![(Algo::Opgd, run(1.0)), (Algo::Opgd, run(2.0)), (Algo::Ddpg, run(0.5))];
-    trainer::plot::figure2(&runs, 3000, &dir).unwrap();
-    assert_eq!(png_size(&dir.join("reward.png")), (1000, 330));
-    assert_eq!(png_size(&dir.join("loss.png")), (1000, 660));
+    trainer::plot::figure2(&runs, &dir).unwrap();
+    assert_eq!(png_size(&dir.join("reward.png")), (1000, 660), "return against ticks and against wall time");
+    assert_eq!(png_size(&dir.join("loss.png")), (1000, 1320), "critic loss, overestimation, residual, f_grad loss");
 
     let metrics = dir.join("metrics.csv");
     let header = trainer::train::METRICS_HEADER;
