@@ -20,8 +20,13 @@ cargo build -q -p sim -p bot -p trainer
 rm -rf "$RUN"
 echo "== training OPGD on $TRACK (embedded simulator)"
 start=$(date +%s)
+# The warm-started recipe keeps DDPG-Keras-Torcs's episode rules, critic and
+# noise (a decision every tick, no crash penalty, one critic, tau 0.001,
+# Ornstein-Uhlenbeck noise): the trainer's defaults are the from-scratch recipe.
 target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 14000 --lr-actor 1e-5 \
-  --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000
+  --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000 \
+  --action-repeat 1 --crash-penalty 0 --stall-ticks 0 --critics 1 --tau 0.001 \
+  --noise ornstein-uhlenbeck --brake-bias 0
 echo "training took $(( $(date +%s) - start )) s"
 echo
 echo "== evaluation with the runtime (best.model, then policy.model)"

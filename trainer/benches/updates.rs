@@ -93,10 +93,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Each algorithm's updates per second next to the PyTorch reference's,
-/// rounds interleaved so that all see the same machine load; medians of 3.
+/// rounds interleaved so that all see the same machine load; medians of 5.
 fn updates_per_second() {
     let replay = filled_replay();
-    println!("updates per second (one CPU thread, 300-600 networks, median of 3 interleaved rounds):");
+    println!("updates per second (one CPU thread, 300-600 networks, median of 5 interleaved rounds):");
     println!("{:<8} {:>10} {:>12} {:>10} {:>12}", "", "batch 32", "vs PyTorch", "batch 256", "vs PyTorch");
     let names = ["pytorch", "ddpg", "opgd", "td3"];
     let mut table = vec![[0.0f64; 2]; names.len()];
@@ -104,7 +104,7 @@ fn updates_per_second() {
         let n = if batch == 32 { 300 } else { 100 };
         let mut agents: Vec<Box<dyn Agent>> = names[1..].iter().map(|name| agent(name, batch)).collect();
         let mut rounds = vec![Vec::new(); names.len()];
-        for _ in 0..3 {
+        for _ in 0..5 {
             rounds[0].push(pytorch_reference(batch, n).unwrap_or(f64::NAN));
             for (i, a) in agents.iter_mut().enumerate() {
                 rounds[i + 1].push(rust_updates_per_second(a.as_mut(), &replay, batch, n));

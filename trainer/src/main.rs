@@ -30,7 +30,15 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Train one agent; writes metrics.csv, checkpoint.ot and policy.model into --out.
+    /// Train one agent; writes metrics.csv, evals.csv, checkpoint.ot and policy.model into --out.
+    ///
+    /// The defaults are the from-scratch recipe measured in docs/RESULTS.md:
+    /// a decision every 4 ticks, a crash penalty of 1000, stalls after 250
+    /// slow ticks, two critics (clipped double Q), tau 0.005, Gaussian
+    /// noise, the brake released at the start. DDPG-Keras-Torcs's original
+    /// form: --action-repeat 1 --crash-penalty 0 --stall-ticks 0 --critics 1
+    /// --tau 0.001 --noise ornstein-uhlenbeck --brake-bias 0 (what the
+    /// warm-started recipe of `make demo` uses, with --imitate 10000).
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
     Eval(EvalArgs),
@@ -72,8 +80,8 @@ struct TrainArgs {
     /// Track (bundled, torcs-data name, or XML path) for the simulator.
     #[arg(long, default_value = "opgd-speedway")]
     track: String,
-    /// Environment steps (20 ms ticks).
-    #[arg(long, default_value_t = 100_000)]
+    /// Steps (decisions; each holds its action for --action-repeat ticks).
+    #[arg(long, default_value_t = 75_000)]
     steps: u64,
     /// Seed of networks, exploration and sampling.
     #[arg(long, default_value_t = 0)]
@@ -92,29 +100,29 @@ struct TrainArgs {
     max_episode_ticks: u32,
     /// Ticks each decision holds its action (1: DDPG-Keras-Torcs, a decision
     /// every tick); a step of --steps is one decision.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 4)]
     action_repeat: u32,
     /// Reward of a terminal tick (off the track, backwards, stalled) lowered
     /// by this, in the reward's km/h units (0: DDPG-Keras-Torcs).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 1000.0)]
     crash_penalty: f32,
     /// Consecutive ticks under 5 km/h that end an episode as stalled (0:
     /// DDPG-Keras-Torcs, any tick after the first 100).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 250)]
     stall_ticks: u32,
     /// Discount per decision.
     #[arg(long, default_value_t = 0.99)]
     gamma: f64,
     /// Soft target update rate (DDPG-Keras-Torcs: 0.001).
-    #[arg(long, default_value_t = 0.001)]
+    #[arg(long, default_value_t = 0.005)]
     tau: f64,
     /// Q networks in the shared critic: 1, or 2 with the minimum of their
     /// targets (clipped double Q; TD3 always uses 2).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 2)]
     critics: usize,
     /// Initial bias of the actor's brake output (0: brake 0.5 at the start,
     /// -3: 0.05).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = -5.0, allow_negative_numbers = true)]
     brake_bias: f64,
     /// Rewards are multiplied by this in the TD target.
     #[arg(long, default_value_t = 0.01)]
@@ -133,10 +141,10 @@ struct TrainArgs {
     hidden: Vec<i64>,
     /// Exploration noise: ornstein-uhlenbeck (DDPG-Keras-Torcs) or gaussian
     /// (the policy's action plus --gaussian-sigma N(0, 1)).
-    #[arg(long, value_enum, default_value = "ornstein-uhlenbeck")]
+    #[arg(long, value_enum, default_value = "gaussian")]
     noise: trainer::noise::NoiseKind,
     /// Gaussian noise: spread of steer, accel, brake.
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.2")]
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.05")]
     gaussian_sigma: Vec<f32>,
     /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5).
     #[arg(long, default_value_t = 1e-5)]
@@ -163,8 +171,9 @@ struct TrainArgs {
     /// and the actor fitted to its actions (behaviour cloning) before RL.
     #[arg(long, default_value_t = 0)]
     imitate: u64,
-    /// Evaluate every N steps (2 laps with the runtime); the best goes to best.model.
-    #[arg(long, default_value_t = 0)]
+    /// Evaluate every N steps (2 laps with the runtime); the best goes to
+    /// best.model, every result to evals.csv; 0 = never.
+    #[arg(long, default_value_t = 5000)]
     eval_every: u64,
     /// No progress bar.
     #[arg(long)]
