@@ -2,9 +2,12 @@
 //! seeds, summarised in `summary.md` and drawn as the paper's Figure 2
 //! (`reward.png`, `loss.png`: mean and spread across seeds).
 
-use std::{fmt::Write as _, path::Path};
+use std::{
+    fmt::Write as _,
+    path::{Path, PathBuf},
+};
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use tch::Device;
 
 use crate::{
@@ -82,24 +85,40 @@ pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSu
     })
 }
 
-/// Trains `algos` x `seeds` from `base` into `out/TRACK__ALGO__SEED` and
-/// writes `out/summary.md`, `out/reward.png` and `out/loss.png`.
+/// The folder of one run of a comparison: `out/TRACK__ALGO__SEED`.
+pub fn run_dir(out: &Path, track: &str, algo: Algo, seed: u64) -> PathBuf {
+    out.join(format!("{track}__{algo:?}__{seed}").to_lowercase())
+}
+
+/// Every (algorithm, seed) of a comparison, in order.
+pub fn grid(algos: &[Algo], seeds: u64) -> Vec<(Algo, u64)> {
+    algos.iter().flat_map(|&a| (0..seeds).map(move |s| (a, s))).collect()
+}
+
+/// Trains `algos` x `seeds` from `base` one after another in this process
+/// into [`run_dir`]s, then [`finish`]es.
 pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, device: Device) -> Result<Vec<RunSummary>> {
-    let mut runs = Vec::new();
-    let mut curves = Vec::new();
-    for &algo in algos {
-        for seed in 0..seeds {
-            let dir = out.join(format!("{}__{:?}__{seed}", base.track, algo).to_lowercase());
-            let config = TrainConfig { algo, seed, ..base.clone() };
-            eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
-            train(&config, &dir, false, device, true)?;
-            runs.push(summarize(algo, seed, &dir, &base.track)?);
-            curves.push((algo, metrics::read(&dir.join("metrics.csv"))?));
-        }
+    for (algo, seed) in grid(algos, seeds) {
+        let dir = run_dir(out, &base.track, algo, seed);
+        eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
+        train(&TrainConfig { algo, seed, ..base.clone() }, &dir, false, device, true)?;
     }
-    std::fs::write(out.join("summary.md"), summary_markdown(base, &runs))?;
+    finish(base, &grid(algos, seeds), out)
+}
+
+/// Reads back finished runs, writes `out/summary.md`, `out/reward.png` and
+/// `out/loss.png`.
+pub fn finish(base: &TrainConfig, runs: &[(Algo, u64)], out: &Path) -> Result<Vec<RunSummary>> {
+    let mut summaries = Vec::new();
+    let mut curves = Vec::new();
+    for &(algo, seed) in runs {
+        let dir = run_dir(out, &base.track, algo, seed);
+        summaries.push(summarize(algo, seed, &dir, &base.track)?);
+        curves.push((algo, metrics::read(&dir.join("metrics.csv"))?));
+    }
+    std::fs::write(out.join("summary.md"), summary_markdown(base, &summaries))?;
     plot::figure2(&curves, out)?;
-    Ok(runs)
+    Ok(summaries)
 }
 
 fn algos_of(runs: &[RunSummary]) -> Vec<Algo> {
@@ -197,22 +216,39 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
 }
 
 /// Redraws a `compare` folder's `reward.png` and `loss.png` from its runs'
-/// `metrics.csv` (folders `TRACK__ALGO__SEED`), and each run's `train.png`.
-pub fn replot(dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+/// `metrics.csv` (folders `TRACK__ALGO__SEED`), each run's `train.png`, and
+/// (when the runs finished, with their `config.json` and `policy.model`)
+/// `summary.md`.
+pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut runs = Vec::new();
+    let mut grid = Vec::new();
     let mut written = Vec::new();
     let mut entries: Vec<_> = std::fs::read_dir(dir)?.collect::<std::io::Result<_>>()?;
     entries.sort_by_key(|e| e.file_name());
     for entry in entries {
         let name = entry.file_name().to_string_lossy().to_string();
-        let algo = name.split("__").nth(1).and_then(|a| <Algo as clap::ValueEnum>::from_str(a, true).ok());
+        let parts: Vec<&str> = name.split("__").collect();
+        let algo = parts.get(1).and_then(|a| <Algo as clap::ValueEnum>::from_str(a, true).ok());
+        let seed = parts.get(2).and_then(|s| s.parse::<u64>().ok());
         if let (Some(algo), true) = (algo, entry.path().join("metrics.csv").is_file()) {
             runs.push((algo, plot::run_png(&entry.path())?));
             written.push(entry.path().join("train.png"));
+            if let Some(seed) = seed.filter(|_| entry.path().join("policy.model").is_file()) {
+                grid.push((algo, seed, entry.path()));
+            }
         }
     }
     anyhow::ensure!(!runs.is_empty(), "{}: no TRACK__ALGO__SEED run folders with a metrics.csv", dir.display());
     plot::figure2(&runs, dir)?;
     written.extend([dir.join("reward.png"), dir.join("loss.png")]);
+    // The order `compare` uses: by algorithm as listed in `Algo`, then seed.
+    grid.sort_by_key(|(algo, seed, _)| (*algo as u8, *seed));
+    if let Some((_, _, first)) = grid.first() {
+        let text = std::fs::read_to_string(first.join("config.json"))?;
+        let base: TrainConfig = serde_json::from_str(&text).with_context(|| format!("{}: bad config.json", first.display()))?;
+        let summaries = grid.iter().map(|(algo, seed, run)| summarize(*algo, *seed, run, &base.track)).collect::<Result<Vec<_>>>()?;
+        std::fs::write(dir.join("summary.md"), summary_markdown(&base, &summaries))?;
+        written.push(dir.join("summary.md"));
+    }
     Ok(written)
 }

@@ -50,6 +50,10 @@ enum Command {
         /// Seeds per algorithm (0..K).
         #[arg(long, default_value_t = 3)]
         seeds: u64,
+        /// Runs trained at once, each its own `trainer` process with one
+        /// thread [default: the CPUs this machine has].
+        #[arg(long)]
+        jobs: Option<usize>,
         /// The training settings shared by every run (its --algo, --seed are ignored).
         #[command(flatten)]
         train: TrainArgs,
@@ -60,6 +64,17 @@ enum Command {
     Plot {
         /// A run folder (with metrics.csv) or a compare folder.
         dir: PathBuf,
+    },
+    /// Train one run from a TrainConfig JSON file (what `compare --jobs`
+    /// starts in each child process).
+    #[command(hide = true)]
+    TrainConfig {
+        /// The TrainConfig, as a run folder's config.json holds it.
+        #[arg(long)]
+        config: PathBuf,
+        /// Run folder.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Write the model file of a run's last checkpoint.
     Export {
@@ -260,18 +275,75 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
     }
 }
 
+/// `compare` with `jobs` runs at once, each a `trainer train-config` child
+/// process (one libtorch thread each, so every run stays reproducible).
+fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &std::path::Path, jobs: usize, cpu: bool) -> Result<Vec<trainer::compare::RunSummary>> {
+    let exe = std::env::current_exe().context("cannot find the trainer binary")?;
+    let grid = trainer::compare::grid(algos, seeds);
+    let mut pending = grid.iter();
+    let mut running: Vec<(std::process::Child, String)> = Vec::new();
+    loop {
+        while running.len() < jobs {
+            let Some(&(algo, seed)) = pending.next() else { break };
+            let dir = trainer::compare::run_dir(out, &base.track, algo, seed);
+            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            let config = dir.join("run.json");
+            std::fs::write(&config, serde_json::to_vec_pretty(&TrainConfig { algo, seed, ..base.clone() })?)?;
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.args(["--threads", "1"]);
+            if cpu {
+                cmd.arg("--cpu");
+            }
+            cmd.arg("train-config").arg("--config").arg(&config).arg("--out").arg(&dir);
+            eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
+            running.push((cmd.spawn().context("cannot start a training process")?, format!("{algo:?} seed {seed}")));
+        }
+        if running.is_empty() {
+            break;
+        }
+        // Wait for whichever run ends first.
+        let done = loop {
+            if let Some(i) = running.iter_mut().position(|(child, _)| matches!(child.try_wait(), Ok(Some(_)))) {
+                break i;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(200));
+        };
+        let (mut child, name) = running.swap_remove(done);
+        let status = child.wait()?;
+        if !status.success() {
+            for (other, _) in &mut running {
+                let _ = other.kill();
+            }
+            anyhow::bail!("compare: the run {name} failed ({status})");
+        }
+        eprintln!("compare: {name} done");
+    }
+    trainer::compare::finish(base, &grid, out)
+}
+
 fn run() -> Result<()> {
     let cli = Cli::parse();
     trainer::keep_freed_memory();
     tch::set_num_threads(cli.threads.max(1));
     match cli.command {
-        Command::Compare { algos, seeds, train } => {
+        Command::Compare { algos, seeds, jobs, train } => {
             let base = train_config(&train);
-            let runs = trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, device(cli.cpu))?;
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+            let runs = if jobs == 1 {
+                trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, device(cli.cpu))?
+            } else {
+                compare_in_processes(&base, &algos, seeds.max(1), &train.out, jobs, cli.cpu)?
+            };
             print!("{}", trainer::compare::summary_markdown(&base, &runs));
             for file in ["summary.md", "reward.png", "loss.png"] {
                 println!("written: {}", train.out.join(file).display());
             }
+            Ok(())
+        }
+        Command::TrainConfig { config, out } => {
+            let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
+            let config: TrainConfig = serde_json::from_str(&text).with_context(|| format!("{}: not a TrainConfig", config.display()))?;
+            train(&config, &out, false, device(cli.cpu), true)?;
             Ok(())
         }
         Command::Train(a) => {

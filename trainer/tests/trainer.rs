@@ -273,3 +273,28 @@ fn fused_adam_steps_as_the_textbook_adam() {
     let moved = got.iter().zip(&start).filter(|(a, b)| a != b).count();
     assert_eq!(moved, n, "every parameter stepped");
 }
+
+#[test]
+fn compare_in_two_processes_summarises_every_run() {
+    let out = run_dir("compare-jobs");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["compare", "--algos", "opgd,ddpg", "--seeds", "2", "--jobs", "2", "--steps", "300", "--track", "opgd-oval"])
+        .args(["--max-episode-ticks", "200", "--hidden", "32,32", "--batch", "16", "--learning-starts", "50", "--eval-every", "150"])
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for run in ["opgd-oval__opgd__0", "opgd-oval__opgd__1", "opgd-oval__ddpg__0", "opgd-oval__ddpg__1"] {
+        assert!(out.join(run).join("policy.model").is_file(), "{run} trained");
+        assert_eq!(trainer::train::read_evals(&out.join(run)).unwrap().len(), 2, "{run}: evaluations at 150 and 300 steps");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(summary.contains("| OPGD | 2 |") && summary.contains("| DDPG | 2 |"), "{summary}");
+    assert!(summary.contains("| final return |"), "the OPGD - DDPG difference: {summary}");
+    // The same figures and summary again from the folder alone.
+    std::fs::remove_file(out.join("summary.md")).unwrap();
+    trainer::compare::replot(&out).unwrap();
+    assert_eq!(std::fs::read_to_string(out.join("summary.md")).unwrap(), summary);
+}
