@@ -96,7 +96,7 @@ struct TrainArgs {
     #[arg(long, default_value = "opgd-speedway")]
     track: String,
     /// Steps (decisions; each holds its action for --action-repeat ticks).
-    #[arg(long, default_value_t = 75_000)]
+    #[arg(long, default_value_t = 30_000)]
     steps: u64,
     /// Seed of networks, exploration and sampling.
     #[arg(long, default_value_t = 0)]
@@ -161,8 +161,9 @@ struct TrainArgs {
     /// Gaussian noise: spread of steer, accel, brake.
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.05")]
     gaussian_sigma: Vec<f32>,
-    /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5).
-    #[arg(long, default_value_t = 1e-5)]
+    /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5; the
+    /// default takes it from 1 to 0.25 over the default 30,000 steps).
+    #[arg(long, default_value_t = 2.5e-5)]
     noise_decay: f64,
     /// Exploration epsilon at step 0 (DDPG-Keras-Torcs: 1).
     #[arg(long, default_value_t = 1.0)]
