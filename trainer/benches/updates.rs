@@ -52,8 +52,8 @@ fn pytorch_reference(batch: usize, updates: usize) -> Option<f64> {
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python"));
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/ddpg_reference.py");
-    let out = std::process::Command::new(&python)
-        .arg(&script)
+    let out = std::process::Command::new(python)
+        .arg(script)
         .args([batch.to_string(), updates.to_string()])
         .env("OMP_NUM_THREADS", "1")
         .output()

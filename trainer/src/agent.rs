@@ -223,22 +223,22 @@ impl Critic {
     /// Named tensors for a checkpoint (network 0 as `critic`, then `critic1`, ...).
     pub fn named(&self) -> Vec<(String, Tensor)> {
         let mut v = Vec::new();
-        for i in 0..self.nets.len() {
+        for (i, ((net, target), opt)) in self.nets.iter().zip(&self.targets).zip(&self.opts).enumerate() {
             let name = Critic::name(i);
-            v.extend(self.nets[i].named(&name));
-            v.extend(self.targets[i].named(&format!("{name}_target")));
-            v.extend(self.opts[i].named(&format!("{name}_opt")));
+            v.extend(net.named(&name));
+            v.extend(target.named(&format!("{name}_target")));
+            v.extend(opt.named(&format!("{name}_opt")));
         }
         v
     }
 
     /// Restores [`Critic::named`].
     pub fn load(&mut self, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
-        for i in 0..self.nets.len() {
+        for (i, ((net, target), opt)) in self.nets.iter_mut().zip(&mut self.targets).zip(&mut self.opts).enumerate() {
             let name = Critic::name(i);
-            self.nets[i].load(&name, saved)?;
-            self.targets[i].load(&format!("{name}_target"), saved)?;
-            self.opts[i].load(&format!("{name}_opt"), saved)?;
+            net.load(&name, saved)?;
+            target.load(&format!("{name}_target"), saved)?;
+            opt.load(&format!("{name}_opt"), saved)?;
         }
         Ok(())
     }

@@ -295,8 +295,8 @@ fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &st
             if cpu {
                 cmd.arg("--cpu");
             }
-            cmd.arg("train-config").arg("--config").arg(&config).arg("--out").arg(&dir);
             eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
+            cmd.arg("train-config").arg("--config").arg(config).arg("--out").arg(dir);
             running.push((cmd.spawn().context("cannot start a training process")?, format!("{algo:?} seed {seed}")));
         }
         if running.is_empty() {

@@ -259,12 +259,12 @@ fn fused_adam_steps_as_the_textbook_adam() {
     for t in 1..=20 {
         let loss = (&ct * p.square()).sum(Kind::Float) * 0.5;
         opt.minimize(&[&p], &loss);
-        for i in 0..n {
-            let g = c[i] as f64 * rp[i];
-            m[i] = 0.9 * m[i] + 0.1 * g;
-            v[i] = 0.999 * v[i] + 0.001 * g * g;
-            let (mh, vh) = (m[i] / (1.0 - 0.9f64.powi(t)), v[i] / (1.0 - 0.999f64.powi(t)));
-            rp[i] -= lr * mh / (vh.sqrt() + 1e-8);
+        for (((p, m), v), c) in rp.iter_mut().zip(&mut m).zip(&mut v).zip(&c) {
+            let g = *c as f64 * *p;
+            *m = 0.9 * *m + 0.1 * g;
+            *v = 0.999 * *v + 0.001 * g * g;
+            let (mh, vh) = (*m / (1.0 - 0.9f64.powi(t)), *v / (1.0 - 0.999f64.powi(t)));
+            *p -= lr * mh / (vh.sqrt() + 1e-8);
         }
     }
     let got = Vec::<f32>::try_from(p.detach()).unwrap();
