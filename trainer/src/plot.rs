@@ -289,7 +289,10 @@ fn across_seeds(
         let (lo, hi) = metrics::bootstrap_mean_ci(&per_seed).unwrap_or((mean, mean));
         band.push((mid, lo, hi));
     }
-    let label = format!("{} (mean of {} seeds, 95 % CI)", format!("{algo:?}").to_uppercase(), seeds.len());
+    let label = match seeds.len() {
+        1 => format!("{} (1 seed)", format!("{algo:?}").to_uppercase()),
+        n => format!("{} (mean of {n} seeds, 95 % CI)", format!("{algo:?}").to_uppercase()),
+    };
     Curve { label, color: color_of(algo), points, band }
 }
 
