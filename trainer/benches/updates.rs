@@ -143,6 +143,8 @@ fn bench_model() -> (Vec<u8>, String) {
         action_repeat: 1,
         crash_penalty: 0.0,
         stall_ticks: 0,
+        edge: 1.0,
+        actor_lr_end: 1.0,
         learning_starts: 0,
         checkpoint_every: 1,
         agent: AgentConfig::default(),

@@ -103,6 +103,8 @@ pub trait Agent {
     fn actor(&self) -> &Mlp;
     /// The critic `Q(s, a)` (TD3: the first of its two).
     fn critic(&self) -> &Mlp;
+    /// The actor's optimizer (the training loop schedules its rate).
+    fn actor_optimizer(&mut self) -> &mut Adam;
     /// One gradient update on a minibatch.
     fn update(&mut self, batch: &Batch) -> Losses;
     /// The networks the model file holds (policy first).

@@ -90,18 +90,21 @@ pub fn run_dir(out: &Path, track: &str, algo: Algo, seed: u64) -> PathBuf {
     out.join(format!("{track}__{algo:?}__{seed}").to_lowercase())
 }
 
-/// Every (algorithm, seed) of a comparison, in order.
+/// Every (algorithm, seed) of a comparison, seed by seed: a study stopped
+/// part-way has every algorithm on the same first seeds.
 pub fn grid(algos: &[Algo], seeds: u64) -> Vec<(Algo, u64)> {
-    algos.iter().flat_map(|&a| (0..seeds).map(move |s| (a, s))).collect()
+    (0..seeds).flat_map(|s| algos.iter().map(move |&a| (a, s))).collect()
 }
 
 /// Trains `algos` x `seeds` from `base` one after another in this process
-/// into [`run_dir`]s, then [`finish`]es.
-pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, device: Device) -> Result<Vec<RunSummary>> {
+/// into [`run_dir`]s, then [`finish`]es. With `resume` each run continues
+/// from its checkpoint, so a study can be spread over several sittings (a
+/// finished run is only exported again).
+pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, resume: bool, device: Device) -> Result<Vec<RunSummary>> {
     for (algo, seed) in grid(algos, seeds) {
         let dir = run_dir(out, &base.track, algo, seed);
         eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
-        train(&TrainConfig { algo, seed, ..base.clone() }, &dir, false, device, true)?;
+        train(&TrainConfig { algo, seed, ..base.clone() }, &dir, resume, device, true)?;
     }
     finish(base, &grid(algos, seeds), out)
 }
@@ -122,9 +125,19 @@ pub fn finish(base: &TrainConfig, runs: &[(Algo, u64)], out: &Path) -> Result<Ve
 }
 
 fn algos_of(runs: &[RunSummary]) -> Vec<Algo> {
-    let mut algos: Vec<Algo> = runs.iter().map(|r| r.algo).collect();
-    algos.dedup();
-    algos
+    distinct(runs.iter().map(|r| r.algo))
+}
+
+/// Each algorithm once, in the order of first appearance (the grid runs
+/// seed by seed, so the same algorithm comes back after the others).
+pub fn distinct(algos: impl IntoIterator<Item = Algo>) -> Vec<Algo> {
+    let mut seen: Vec<Algo> = Vec::new();
+    for a in algos {
+        if !seen.contains(&a) {
+            seen.push(a);
+        }
+    }
+    seen
 }
 
 fn mean(v: &[f64]) -> f64 {

@@ -49,6 +49,10 @@ impl Agent for Ddpg {
         &self.actor
     }
 
+    fn actor_optimizer(&mut self) -> &mut Adam {
+        &mut self.actor_opt
+    }
+
     fn critic(&self) -> &Mlp {
         self.critic.q()
     }

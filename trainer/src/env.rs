@@ -8,7 +8,7 @@
 //!
 //! * reward = speedX cos(angle) - |speedX sin(angle)| - speedX |trackPos|
 //!   (speedX in km/h as sent);
-//! * terminated: off the track (|trackPos| > 1), facing backwards
+//! * terminated: off the track (|trackPos| > 1, `Rules::edge`), facing backwards
 //!   (cos(angle) < 0), or no progress (< 5 km/h after 100 ticks);
 //!   (`Rules::stall_ticks` makes that N consecutive slow ticks instead);
 //! * truncated: the step limit.
@@ -71,12 +71,22 @@ pub struct Rules {
     /// reaches 4.8 km/h at tick 100).
     #[serde(default)]
     pub stall_ticks: u32,
+    /// |trackPos| beyond which the car is off the track (terminal). 1: the
+    /// design's, the car's centre on the track's edge. Less ends training
+    /// episodes inside the edge, a margin between the noisy driving that
+    /// trains and the noise-free driving that is judged at |trackPos| <= 1.
+    #[serde(default = "track_edge")]
+    pub edge: f32,
+}
+
+fn track_edge() -> f32 {
+    1.0
 }
 
 impl Rules {
     /// The design's starting point (DDPG-Keras-Torcs): a decision every
     /// tick, no penalty.
-    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0 };
+    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0, edge: 1.0 };
 }
 
 /// An environment: the trainer sees only this.
@@ -148,7 +158,7 @@ impl Episode {
             0 => self.ticks > 100 && s.speed_x < 5.0,
             n => self.slow_ticks >= n,
         };
-        let terminated = s.track_pos.abs() > 1.0 || s.angle.cos() < 0.0 || stalled;
+        let terminated = s.track_pos.abs() > self.rules.edge || s.angle.cos() < 0.0 || stalled;
         (terminated, !terminated && self.ticks >= self.rules.max_ticks)
     }
 }

@@ -34,10 +34,12 @@ enum Command {
     ///
     /// The defaults are the from-scratch recipe measured in docs/RESULTS.md:
     /// a decision every 4 ticks, a crash penalty of 1000, stalls after 250
-    /// slow ticks, two critics (clipped double Q), tau 0.005, Gaussian
-    /// noise, the brake released at the start. DDPG-Keras-Torcs's original
-    /// form: --action-repeat 1 --crash-penalty 0 --stall-ticks 0 --critics 1
-    /// --tau 0.001 --noise ornstein-uhlenbeck --brake-bias 0 (what the
+    /// slow ticks, episodes ending at |trackPos| 0.9, two critics (clipped
+    /// double Q), tau 0.005, Gaussian noise, the brake released at the
+    /// start, the actor's learning rate falling to a tenth. DDPG-Keras-Torcs's
+    /// original form: --action-repeat 1 --crash-penalty 0 --stall-ticks 0
+    /// --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 --noise
+    /// ornstein-uhlenbeck --brake-bias 0 (what the
     /// warm-started recipe of `make demo` uses, with --imitate 10000).
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
@@ -75,6 +77,9 @@ enum Command {
         /// Run folder.
         #[arg(long)]
         out: PathBuf,
+        /// Continue from the run folder's checkpoint.
+        #[arg(long)]
+        resume: bool,
     },
     /// Write the model file of a run's last checkpoint.
     Export {
@@ -125,6 +130,11 @@ struct TrainArgs {
     /// DDPG-Keras-Torcs, any tick after the first 100).
     #[arg(long, default_value_t = 250)]
     stall_ticks: u32,
+    /// |trackPos| that ends a training episode as off the track (1: the
+    /// edge; less keeps a margin from it that noise-free driving, judged at
+    /// 1, then has).
+    #[arg(long, default_value_t = 0.9)]
+    edge: f32,
     /// Discount per decision.
     #[arg(long, default_value_t = 0.99)]
     gamma: f64,
@@ -177,6 +187,10 @@ struct TrainArgs {
     /// Actor (policy) learning rate (DDPG-Keras-Torcs: 1e-4).
     #[arg(long, default_value_t = 1e-4)]
     lr_actor: f64,
+    /// The actor's learning rate falls linearly to this fraction of
+    /// --lr-actor by the last step (1: constant).
+    #[arg(long, default_value_t = 0.1)]
+    actor_lr_end: f64,
     /// Critic learning rate, also f_grad's (DDPG-Keras-Torcs: 1e-3).
     #[arg(long, default_value_t = 1e-3)]
     lr_critic: f64,
@@ -247,6 +261,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         action_repeat: a.action_repeat.max(1),
         crash_penalty: a.crash_penalty,
         stall_ticks: a.stall_ticks,
+        edge: a.edge,
+        actor_lr_end: a.actor_lr_end,
         learning_starts: a.learning_starts,
         checkpoint_every: a.checkpoint_every.max(1),
         agent: AgentConfig {
@@ -278,7 +294,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
 
 /// `compare` with `jobs` runs at once, each a `trainer train-config` child
 /// process (one libtorch thread each, so every run stays reproducible).
-fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &std::path::Path, jobs: usize, cpu: bool) -> Result<Vec<trainer::compare::RunSummary>> {
+fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &std::path::Path, jobs: usize, resume: bool, cpu: bool) -> Result<Vec<trainer::compare::RunSummary>> {
     let exe = std::env::current_exe().context("cannot find the trainer binary")?;
     let grid = trainer::compare::grid(algos, seeds);
     let mut pending = grid.iter();
@@ -297,6 +313,9 @@ fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &st
             }
             eprintln!("compare: {algo:?} seed {seed} -> {}", dir.display());
             cmd.arg("train-config").arg("--config").arg(config).arg("--out").arg(dir);
+            if resume {
+                cmd.arg("--resume");
+            }
             running.push((cmd.spawn().context("cannot start a training process")?, format!("{algo:?} seed {seed}")));
         }
         if running.is_empty() {
@@ -331,9 +350,9 @@ fn run() -> Result<()> {
             let base = train_config(&train);
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
             let runs = if jobs == 1 {
-                trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, device(cli.cpu))?
+                trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, train.resume, device(cli.cpu))?
             } else {
-                compare_in_processes(&base, &algos, seeds.max(1), &train.out, jobs, cli.cpu)?
+                compare_in_processes(&base, &algos, seeds.max(1), &train.out, jobs, train.resume, cli.cpu)?
             };
             print!("{}", trainer::compare::summary_markdown(&base, &runs));
             for file in ["summary.md", "reward.png", "loss.png"] {
@@ -341,10 +360,10 @@ fn run() -> Result<()> {
             }
             Ok(())
         }
-        Command::TrainConfig { config, out } => {
+        Command::TrainConfig { config, out, resume } => {
             let text = std::fs::read_to_string(&config).with_context(|| format!("cannot read {}", config.display()))?;
             let config: TrainConfig = serde_json::from_str(&text).with_context(|| format!("{}: not a TrainConfig", config.display()))?;
-            train(&config, &out, false, device(cli.cpu), true)?;
+            train(&config, &out, resume, device(cli.cpu), true)?;
             Ok(())
         }
         Command::Train(a) => {

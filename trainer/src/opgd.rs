@@ -169,6 +169,10 @@ impl Agent for Opgd {
         &self.actor
     }
 
+    fn actor_optimizer(&mut self) -> &mut Adam {
+        &mut self.actor_opt
+    }
+
     fn critic(&self) -> &Mlp {
         self.critic.q()
     }

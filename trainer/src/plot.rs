@@ -302,8 +302,7 @@ fn across_seeds(
 /// actually obtained, OPGD's orthogonality residual and f_grad's loss) in
 /// `out`.
 pub fn figure2(runs: &[(Algo, Vec<Episode>)], out: &Path) -> Result<()> {
-    let mut algos: Vec<Algo> = runs.iter().map(|r| r.0).collect();
-    algos.dedup();
+    let algos = crate::compare::distinct(runs.iter().map(|r| r.0));
     let last = |f: &dyn Fn(&Episode) -> f64| runs.iter().filter_map(|r| r.1.last()).map(f).filter(|v| v.is_finite()).fold(0.0, f64::max);
     let ticks = XAxis { desc: "environment steps (20 ms ticks)", max: last(&|e| e.ticks as f64) };
     let wall = XAxis { desc: "wall time, s", max: last(&|e| e.wall_s) };

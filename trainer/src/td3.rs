@@ -55,6 +55,10 @@ impl Agent for Td3 {
         &self.actor
     }
 
+    fn actor_optimizer(&mut self) -> &mut Adam {
+        &mut self.actor_opt
+    }
+
     fn critic(&self) -> &Mlp {
         self.critic.q()
     }

@@ -82,6 +82,16 @@ pub struct TrainConfig {
     /// after the first 100, DDPG-Keras-Torcs).
     #[serde(default)]
     pub stall_ticks: u32,
+    /// |trackPos| at which a training episode ends off the track (1: the
+    /// track's edge; `env::Rules::edge`).
+    #[serde(default = "full_width")]
+    pub edge: f32,
+    /// The actor's learning rate falls linearly from `agent.lr_actor` at
+    /// `learning_starts` to this fraction of it at the last step (1:
+    /// constant), so the run's final policy is a settled one rather than
+    /// wherever the last few thousand updates left it.
+    #[serde(default = "constant")]
+    pub actor_lr_end: f64,
     /// Steps before updates start (the buffer fills first).
     pub learning_starts: u64,
     /// Checkpoint every this many steps.
@@ -107,6 +117,14 @@ fn one() -> u32 {
     1
 }
 
+fn full_width() -> f32 {
+    1.0
+}
+
+fn constant() -> f64 {
+    1.0
+}
+
 impl TrainConfig {
     /// The environment's episode rules.
     pub fn rules(&self) -> env::Rules {
@@ -115,7 +133,15 @@ impl TrainConfig {
             action_repeat: self.action_repeat.max(1),
             crash_penalty: self.crash_penalty,
             stall_ticks: self.stall_ticks,
+            edge: self.edge,
         }
+    }
+
+    /// The actor's learning rate at `step` (see `actor_lr_end`).
+    pub fn actor_lr(&self, step: u64) -> f64 {
+        let span = self.steps.saturating_sub(self.learning_starts).max(1) as f64;
+        let done = (step.saturating_sub(self.learning_starts) as f64 / span).min(1.0);
+        self.agent.lr_actor * (1.0 - done * (1.0 - self.actor_lr_end))
     }
 }
 
@@ -367,6 +393,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         obs = step.obs;
         if replay.len() >= config.agent.batch && progress.step >= config.learning_starts {
             let batch = replay.sample(config.agent.batch, &mut rng, config.agent.reward_scale, device);
+            agent.actor_optimizer().lr = config.actor_lr(progress.step);
             let Losses { critic, actor, grad, orth_residual } = agent.update(&batch);
             for (acc, v) in progress.episode_losses.iter_mut().zip([critic, actor, orth_residual, grad]) {
                 *acc += v;

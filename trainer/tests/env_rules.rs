@@ -63,6 +63,23 @@ fn leaving_the_track_costs_the_crash_penalty() {
 }
 
 #[test]
+fn a_narrower_edge_ends_the_episode_inside_the_track() {
+    let first_off_track = |edge| {
+        let mut env = env(Rules { edge, ..Rules::DDPG_KERAS_TORCS });
+        (1..2000u32)
+            .find_map(|tick| {
+                let s = env.step([1.0, 1.0, 0.0]).unwrap();
+                s.terminated.then_some((tick, s.sensors.track_pos.abs()))
+            })
+            .expect("full left lock leaves the track")
+    };
+    let (edge_tick, edge_pos) = first_off_track(1.0);
+    let (margin_tick, margin_pos) = first_off_track(0.8);
+    assert!(edge_pos > 1.0 && (0.8..=1.0).contains(&margin_pos), "{edge_pos} {margin_pos}");
+    assert!(margin_tick < edge_tick, "{margin_tick} {edge_tick}");
+}
+
+#[test]
 fn a_car_on_the_brakes_stalls_after_the_rule_s_ticks() {
     let ticks_to_stall = |stall_ticks| {
         let mut env = env(Rules { stall_ticks, ..Rules::DDPG_KERAS_TORCS });

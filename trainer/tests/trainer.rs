@@ -34,6 +34,8 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         action_repeat: 1,
         crash_penalty: 0.0,
         stall_ticks: 0,
+        edge: 1.0,
+        actor_lr_end: 1.0,
         learning_starts: 100,
         checkpoint_every: 500,
         agent: AgentConfig { hidden: vec![32, 32], batch: 16, buffer: 5000, ..AgentConfig::default() },
@@ -232,6 +234,8 @@ fn trains_against_an_scr_server_with_restarts() {
         action_repeat: 1,
         crash_penalty: 0.0,
         stall_ticks: 0,
+        edge: 1.0,
+        actor_lr_end: 1.0,
         learning_starts: 50,
         ..small(Algo::Ddpg, 350)
     };
@@ -297,4 +301,27 @@ fn compare_in_two_processes_summarises_every_run() {
     std::fs::remove_file(out.join("summary.md")).unwrap();
     trainer::compare::replot(&out).unwrap();
     assert_eq!(std::fs::read_to_string(out.join("summary.md")).unwrap(), summary);
+    // Resumed, the finished runs are not trained again: the same summary.
+    let resumed = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["compare", "--algos", "opgd,ddpg", "--seeds", "2", "--jobs", "2", "--steps", "300", "--track", "opgd-oval"])
+        .args(["--max-episode-ticks", "200", "--hidden", "32,32", "--batch", "16", "--learning-starts", "50", "--eval-every", "150"])
+        .arg("--resume")
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(resumed.success());
+    assert_eq!(std::fs::read_to_string(out.join("summary.md")).unwrap(), summary);
+}
+
+#[test]
+fn the_actor_learning_rate_falls_linearly_to_its_end_fraction() {
+    let config = TrainConfig { steps: 1100, learning_starts: 100, actor_lr_end: 0.1, ..small(Algo::Opgd, 0) };
+    let lr = |step| config.actor_lr(step) / config.agent.lr_actor;
+    for (step, want) in [(0, 1.0), (100, 1.0), (600, 0.55), (1100, 0.1), (5000, 0.1)] {
+        assert!((lr(step) - want).abs() < 1e-12, "step {step}: {} != {want}", lr(step));
+    }
+    let constant = TrainConfig { actor_lr_end: 1.0, ..config.clone() };
+    assert_eq!(constant.actor_lr(900), constant.agent.lr_actor);
 }
