@@ -6,8 +6,11 @@
 //! 10 ms for an answer and then reuses the last action, while late answers
 //! stay queued in the socket. A client that answers messages in order falls
 //! behind for good after one stall. So after every receive the socket is
-//! drained and only the newest datagram is answered; the others are counted
-//! as stale.
+//! drained and only the freshest datagram is answered; the others are
+//! counted as stale. Freshest goes by the message's own clock (curLapTime,
+//! lastLapTime and distRaced, see [`is_later`]), not by arrival: a network that reorders or duplicates
+//! datagrams can then neither make the bot answer an older tick nor answer
+//! one tick twice (a second answer would be taken as the next tick's).
 
 use std::{
     fmt, io,
@@ -256,12 +259,87 @@ impl RaceLog {
     }
 }
 
+/// How long the lap clock may run backwards between two messages of one
+/// lap, s: further back is the next lap's clock (it restarts at the line),
+/// nearer is an older message arriving late. A reordering of 50 ticks is
+/// far beyond any network's; a lap takes far longer.
+pub const REORDER_WINDOW_S: f32 = 1.0;
+
+/// When a sensor message was sent, by its own fields.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stamp {
+    /// curLapTime, s.
+    pub clock: f32,
+    /// distRaced, m.
+    pub dist: f32,
+    /// lastLapTime, s: changes at the line.
+    pub last_lap: f32,
+}
+
+impl Stamp {
+    pub fn of(s: &scr::Sensors) -> Stamp {
+        Stamp { clock: s.cur_lap_time, dist: s.dist_raced, last_lap: s.last_lap_time }
+    }
+}
+
+/// Whether a sensor message stamped `new` is from a later tick than one
+/// stamped `last`. TORCS's curLapTime advances 0.02 s every tick (strictly,
+/// in both captures) and restarts from about 0 at each lap line, so a clock
+/// far back is the next lap's. A clock far ahead is a gap the server ran
+/// without us, unless it is the previous lap's tail arriving after the
+/// line: another lastLapTime and less distance raced.
+pub fn is_later(new: Stamp, last: Stamp) -> bool {
+    let back = last.clock - new.clock;
+    if back > REORDER_WINDOW_S {
+        return true;
+    }
+    let previous_lap = new.last_lap != last.last_lap && new.dist < last.dist;
+    back < 0.0 && !(-back > REORDER_WINDOW_S && previous_lap)
+}
+
+/// What a received datagram is worth keeping for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Kept {
+    /// Nothing to answer (unreadable, or a late `***identified***`).
+    Nothing,
+    /// Sensors with this stamp.
+    Sensors(Stamp),
+    /// `***restart***` or `***shutdown***`: acted on whatever else came.
+    Control,
+}
+
+impl Kept {
+    fn of(datagram: &[u8]) -> Kept {
+        match ServerMessage::parse(datagram) {
+            Ok(ServerMessage::Sensors(s)) => Kept::Sensors(Stamp::of(&s)),
+            Ok(ServerMessage::Restart | ServerMessage::Shutdown) => Kept::Control,
+            Ok(ServerMessage::Identified) | Err(_) => Kept::Nothing,
+        }
+    }
+
+    /// Whether `self` should replace `kept`.
+    fn beats(self, kept: Kept) -> bool {
+        match (self, kept) {
+            (_, Kept::Control) => false,
+            (Kept::Control, _) => true,
+            (Kept::Sensors(new), Kept::Sensors(old)) => is_later(new, old),
+            (Kept::Sensors(_), Kept::Nothing) => true,
+            (Kept::Nothing, _) => false,
+        }
+    }
+}
+
 /// The client: a connected socket plus the run's records.
 pub struct Client {
     socket: UdpSocket,
     config: ClientConfig,
     buf: Vec<u8>,
     newest: Vec<u8>,
+    /// The freshest sensors a restart or shutdown won over in the last
+    /// drain: not answered, but the race log still counts the lap it ends.
+    passed_over: Vec<u8>,
+    /// The stamp of the last sensor message answered since identifying.
+    answered: Option<Stamp>,
 }
 
 impl Client {
@@ -274,11 +352,19 @@ impl Client {
         };
         let socket = UdpSocket::bind(local)?;
         socket.connect(config.server)?;
-        Ok(Client { socket, config, buf: vec![0; MAX_MESSAGE_LEN + 1], newest: Vec::with_capacity(MAX_MESSAGE_LEN + 1) })
+        Ok(Client {
+            socket,
+            config,
+            buf: vec![0; MAX_MESSAGE_LEN + 1],
+            newest: Vec::with_capacity(MAX_MESSAGE_LEN + 1),
+            passed_over: Vec::with_capacity(MAX_MESSAGE_LEN + 1),
+            answered: None,
+        })
     }
 
     /// Sends the init once a second until the server says `***identified***`.
     pub fn identify(&mut self) -> Result<(), ClientError> {
+        self.answered = None;
         let mut init = [0u8; 512];
         let n = self.config.init.emit(&mut init).map_err(|e| io::Error::other(e.to_string()))?;
         let started = Instant::now();
@@ -317,8 +403,9 @@ impl Client {
     }
 
     /// Blocks for the next datagram, then drains the socket and keeps only
-    /// the newest (see [`Client::newest`]); returns how many older ones it
-    /// dropped.
+    /// the freshest (see [`Client::newest`]): a restart or shutdown over
+    /// anything, else the sensors of the latest tick by their lap clock.
+    /// Returns how many others it dropped.
     pub fn receive_newest(&mut self) -> Result<u64, ClientError> {
         self.socket.set_read_timeout(Some(self.config.idle_timeout))?;
         let len = match self.socket.recv(&mut self.buf) {
@@ -328,14 +415,30 @@ impl Client {
         };
         self.newest.clear();
         self.newest.extend_from_slice(&self.buf[..len]);
+        self.passed_over.clear();
+        let mut kept = Kept::of(&self.newest);
+        let mut passed_over = Kept::Nothing;
         self.socket.set_nonblocking(true)?;
         let mut dropped = 0;
         let drained = loop {
             match self.socket.recv(&mut self.buf) {
                 Ok(len) => {
                     dropped += 1;
-                    self.newest.clear();
-                    self.newest.extend_from_slice(&self.buf[..len]);
+                    let candidate = Kept::of(&self.buf[..len]);
+                    if candidate.beats(kept) {
+                        if candidate == Kept::Control && kept.beats(passed_over) {
+                            // The sensors the control message wins over.
+                            passed_over = kept;
+                            std::mem::swap(&mut self.passed_over, &mut self.newest);
+                        }
+                        kept = candidate;
+                        self.newest.clear();
+                        self.newest.extend_from_slice(&self.buf[..len]);
+                    } else if kept == Kept::Control && matches!(candidate, Kept::Sensors(_)) && candidate.beats(passed_over) {
+                        passed_over = candidate;
+                        self.passed_over.clear();
+                        self.passed_over.extend_from_slice(&self.buf[..len]);
+                    }
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => break Ok(()),
                 Err(e) => break Err(e),
@@ -375,8 +478,20 @@ impl Client {
             log.summary.stale_dropped += self.receive_newest()?;
             let started = Instant::now();
             let sensors = match ServerMessage::parse(&self.newest) {
+                // A tick already answered (a duplicate) or older than it
+                // (reordered): answering would be taken as the next tick's.
+                Ok(ServerMessage::Sensors(s)) if self.answered.is_some_and(|last| !is_later(Stamp::of(&s), last)) => {
+                    log.summary.stale_dropped += 1;
+                    continue;
+                }
                 Ok(ServerMessage::Sensors(s)) => s,
                 Ok(ServerMessage::Shutdown) => {
+                    // The race's last tick may have come in with the shutdown.
+                    if let Ok(ServerMessage::Sensors(s)) = ServerMessage::parse(&self.passed_over) {
+                        if self.answered.is_none_or(|last| is_later(Stamp::of(&s), last)) {
+                            log.observe(&s);
+                        }
+                    }
                     log.summary.ended_by = Some(EndReason::Shutdown);
                     break;
                 }
@@ -395,6 +510,7 @@ impl Client {
             let len = action.emit(&mut out).map_err(|e| io::Error::other(e.to_string()))?;
             let elapsed = started.elapsed();
             self.socket.send(&out[..len])?;
+            self.answered = Some(Stamp::of(&sensors));
             log.summary.ticks += 1;
             log.observe(&sensors);
             latencies.record(elapsed);
@@ -422,6 +538,28 @@ fn is_timeout(e: &io::Error) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lap_clock_orders_messages_across_the_line() {
+        let at = |clock, dist| Stamp { clock, dist, last_lap: 71.48 };
+        assert!(is_later(at(10.02, 500.8), at(10.0, 500.0)));
+        assert!(!is_later(at(10.0, 500.0), at(10.0, 500.0)), "a duplicate is not later");
+        assert!(!is_later(at(9.96, 498.4), at(10.0, 500.0)), "a reordered older message is not later");
+        let tail = Stamp { clock: 71.47, dist: 2000.0, last_lap: 0.0 };
+        let next_lap = Stamp { clock: 0.01, dist: 2000.3, last_lap: 71.48 };
+        assert!(is_later(next_lap, tail), "the clock restarted at the line");
+        assert!(!is_later(tail, next_lap), "the last lap's tail, late");
+        assert!(is_later(at(3.0, 99.0), at(1.0, 100.0)), "reversing through a long gap");
+        assert!(is_later(at(-0.96, 0.0), at(-0.98, 0.0)), "the prestart counts up too");
+    }
+
+    #[test]
+    fn control_messages_beat_sensors_and_later_sensors_beat_earlier() {
+        let (early, late) = (Kept::Sensors(Stamp { clock: 5.0, dist: 50.0, last_lap: 0.0 }), Kept::Sensors(Stamp { clock: 5.02, dist: 50.5, last_lap: 0.0 }));
+        assert!(late.beats(early) && !early.beats(late) && !early.beats(early));
+        assert!(Kept::Control.beats(late) && !late.beats(Kept::Control));
+        assert!(early.beats(Kept::Nothing) && !Kept::Nothing.beats(early));
+    }
 
     #[test]
     fn percentiles() {

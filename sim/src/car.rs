@@ -14,10 +14,10 @@
 //! banking (the tracks are flat here), car-to-car SOLID contact (see
 //! `session` for the simple contact model).
 
-use std::f64::consts::PI;
+use std::{f64::consts::PI, ops::RangeInclusive};
 
 use crate::{
-    params::Params,
+    params::{Params, ParamsError},
     track::{wrap_angle, Surface, Track, TrackPos},
 };
 
@@ -104,6 +104,47 @@ pub struct CarParams {
     pub wheelbase: f64,
     /// Body length and width, m (collisions).
     pub body: [f64; 2],
+}
+
+/// What a car's numbers may be (SI), wide enough for every car of
+/// torcs-data 1.3.7 and anything like them; outside, the dynamics would
+/// divide by zero or run away.
+pub mod limits {
+    use std::{f64::consts::PI, ops::RangeInclusive};
+
+    pub const MASS: RangeInclusive<f64> = 1.0..=100_000.0;
+    pub const FUEL: RangeInclusive<f64> = 0.0..=10_000.0;
+    pub const HEIGHT: RangeInclusive<f64> = 0.0..=10.0;
+    pub const FRACTION: RangeInclusive<f64> = 0.0..=1.0;
+    /// Body, tyre and disk dimensions, m.
+    pub const SIZE: RangeInclusive<f64> = 0.01..=50.0;
+    /// Positions relative to the centre of gravity, m.
+    pub const POSITION: RangeInclusive<f64> = -50.0..=50.0;
+    /// Dimensionless factors: Cx, mu, fuel use.
+    pub const FACTOR: RangeInclusive<f64> = 0.0..=100.0;
+    pub const LIFT: RangeInclusive<f64> = -100.0..=100.0;
+    pub const RATIO: RangeInclusive<f64> = 0.01..=100.0;
+    /// Gear ratios: reverse is negative, an absent gear 0.
+    pub const GEAR_RATIO: RangeInclusive<f64> = -100.0..=100.0;
+    pub const REVS_MAX: f64 = 100_000.0;
+    /// Engine speeds, rad/s.
+    pub const REVS: RangeInclusive<f64> = 1.0..=REVS_MAX;
+    /// N m.
+    pub const TORQUE: RangeInclusive<f64> = -100_000.0..=100_000.0;
+    /// kg m^2.
+    pub const INERTIA: RangeInclusive<f64> = 0.0..=10_000.0;
+    pub const TIME: RangeInclusive<f64> = 0.0..=10.0;
+    /// m^2.
+    pub const AREA: RangeInclusive<f64> = 0.0..=100.0;
+    pub const ANGLE: RangeInclusive<f64> = -PI..=PI;
+    pub const STIFFNESS: RangeInclusive<f64> = 0.0..=10_000.0;
+    /// N/m.
+    pub const SPRING: RangeInclusive<f64> = 0.0..=1e9;
+    /// Pa.
+    pub const PRESSURE: RangeInclusive<f64> = 0.0..=1e10;
+    pub const STEER_LOCK: RangeInclusive<f64> = 0.001..=PI / 2.0;
+    /// rad/s.
+    pub const STEER_RATE: RangeInclusive<f64> = 0.001..=1000.0;
 }
 
 /// A car as its TORCS XML describes it, in SI units: the raw numbers from
@@ -227,81 +268,100 @@ impl CarSpec {
     }
 
     /// Reads a TORCS car XML over `base` (values the file lacks keep the
-    /// base's: TORCS merges the car over its category the same way).
-    pub fn from_params(params: &Params, base: &CarSpec) -> CarSpec {
+    /// base's: TORCS merges the car over its category the same way). A
+    /// number outside what a car can be (see [`limits`]) is refused, named.
+    pub fn from_params(params: &Params, base: &CarSpec) -> Result<CarSpec, ParamsError> {
+        use limits::*;
         let r = &params.root;
-        let num = |path: &str, name: &str, default: f64| r.path(path).and_then(|s| s.num(name)).unwrap_or(default);
+        let num = |path: &str, name: &str, default: f64, range: RangeInclusive<f64>| match r.path(path) {
+            Some(s) => Ok(params.num_in(s, path, name, range)?.unwrap_or(default)),
+            None => Ok::<_, ParamsError>(default),
+        };
         let mut c = base.clone();
-        c.mass = num("Car", "mass", c.mass);
-        c.fuel = num("Car", "initial fuel", c.fuel);
-        c.gc_height = num("Car", "GC height", c.gc_height);
-        c.front_weight = num("Car", "front-rear weight repartition", c.front_weight);
-        c.mass_repartition = num("Car", "mass repartition coefficient", c.mass_repartition);
-        c.body = [num("Car", "body length", c.body[0]), num("Car", "body width", c.body[1])];
-        c.fuel_cons = num("Engine", "fuel cons factor", c.fuel_cons);
+        c.mass = num("Car", "mass", c.mass, MASS)?;
+        c.fuel = num("Car", "initial fuel", c.fuel, FUEL)?;
+        c.gc_height = num("Car", "GC height", c.gc_height, HEIGHT)?;
+        c.front_weight = num("Car", "front-rear weight repartition", c.front_weight, FRACTION)?;
+        c.mass_repartition = num("Car", "mass repartition coefficient", c.mass_repartition, FRACTION)?;
+        c.body = [num("Car", "body length", c.body[0], SIZE)?, num("Car", "body width", c.body[1], SIZE)?];
+        c.fuel_cons = num("Engine", "fuel cons factor", c.fuel_cons, FACTOR)?;
         c.revs = [
-            num("Engine", "tickover", c.revs[0]),
-            num("Engine", "revs limiter", c.revs[1]),
-            num("Engine", "revs maxi", c.revs[2]),
+            num("Engine", "tickover", c.revs[0], REVS)?,
+            num("Engine", "revs limiter", c.revs[1], REVS)?,
+            num("Engine", "revs maxi", c.revs[2], REVS)?,
         ];
-        c.engine_inertia = num("Engine", "inertia", c.engine_inertia);
+        c.engine_inertia = num("Engine", "inertia", c.engine_inertia, INERTIA)?;
         if let Some(points) = r.path("Engine/data points") {
-            let curve: Vec<(f64, f64)> =
-                points.sections.iter().filter_map(|p| Some((p.num("rpm")?, p.num("Tq")?))).collect();
+            let mut curve = Vec::new();
+            for p in &points.sections {
+                let at = format!("Engine/data points/{}", p.name);
+                if let (Some(rpm), Some(tq)) = (params.num_in(p, &at, "rpm", 0.0..=REVS_MAX)?, params.num_in(p, &at, "Tq", TORQUE)?) {
+                    curve.push((rpm, tq));
+                }
+            }
             if curve.len() >= 2 {
                 c.torque_curve = curve;
             }
         }
         for (k, name) in ["r", "1", "2", "3", "4", "5", "6"].iter().enumerate() {
             let path = format!("Gearbox/gears/{name}");
-            c.gears[k] =
-                [num(&path, "ratio", c.gears[k][0]), num(&path, "inertia", c.gears[k][1]), num(&path, "efficiency", c.gears[k][2])];
+            c.gears[k] = [
+                num(&path, "ratio", c.gears[k][0], GEAR_RATIO)?,
+                num(&path, "inertia", c.gears[k][1], INERTIA)?,
+                num(&path, "efficiency", c.gears[k][2], FRACTION)?,
+            ];
         }
-        c.shift_time = num("Gearbox", "shift time", c.shift_time);
-        c.final_ratio = num("Rear Differential", "ratio", c.final_ratio);
-        c.cx_area = [num("Aerodynamics", "Cx", c.cx_area[0]), num("Aerodynamics", "front area", c.cx_area[1])];
-        c.clift = [num("Aerodynamics", "front Clift", c.clift[0]), num("Aerodynamics", "rear Clift", c.clift[1])];
+        c.shift_time = num("Gearbox", "shift time", c.shift_time, TIME)?;
+        c.final_ratio = num("Rear Differential", "ratio", c.final_ratio, RATIO)?;
+        c.cx_area = [num("Aerodynamics", "Cx", c.cx_area[0], FACTOR)?, num("Aerodynamics", "front area", c.cx_area[1], AREA)?];
+        c.clift = [num("Aerodynamics", "front Clift", c.clift[0], LIFT)?, num("Aerodynamics", "rear Clift", c.clift[1], LIFT)?];
         for (k, wing) in ["Front Wing", "Rear Wing"].iter().enumerate() {
-            c.wings[k] = [num(wing, "area", c.wings[k][0]), num(wing, "angle", c.wings[k][1])];
+            c.wings[k] = [num(wing, "area", c.wings[k][0], AREA)?, num(wing, "angle", c.wings[k][1], ANGLE)?];
         }
         for (k, axle) in ["Front Axle", "Rear Axle"].iter().enumerate() {
-            c.axle_xpos[k] = num(axle, "xpos", c.axle_xpos[k]);
-            c.roll_centre[k] = num(axle, "roll center height", c.roll_centre[k]);
+            c.axle_xpos[k] = num(axle, "xpos", c.axle_xpos[k], POSITION)?;
+            c.roll_centre[k] = num(axle, "roll center height", c.roll_centre[k], POSITION)?;
         }
         for (k, wheel) in ["Front Right Wheel", "Rear Right Wheel"].iter().enumerate() {
-            c.wheel_ypos[k] = num(wheel, "ypos", -c.wheel_ypos[k]).abs();
+            c.wheel_ypos[k] = num(wheel, "ypos", -c.wheel_ypos[k], POSITION)?.abs();
             c.tyres[k] = [
-                num(wheel, "rim diameter", c.tyres[k][0]),
-                num(wheel, "tire width", c.tyres[k][1]),
-                num(wheel, "tire height-width ratio", c.tyres[k][2]),
+                num(wheel, "rim diameter", c.tyres[k][0], SIZE)?,
+                num(wheel, "tire width", c.tyres[k][1], SIZE)?,
+                num(wheel, "tire height-width ratio", c.tyres[k][2], RATIO)?,
             ];
-            c.ride_height[k] = num(wheel, "ride height", c.ride_height[k]);
-            c.camber[k] = num(wheel, "camber", c.camber[k]);
+            c.ride_height[k] = num(wheel, "ride height", c.ride_height[k], HEIGHT)?;
+            c.camber[k] = num(wheel, "camber", c.camber[k], ANGLE)?;
         }
         c.tyre = [
-            num("Front Right Wheel", "mu", c.tyre[0]),
-            num("Front Right Wheel", "stiffness", c.tyre[1]),
-            num("Front Right Wheel", "dynamic friction", c.tyre[2]),
+            num("Front Right Wheel", "mu", c.tyre[0], FACTOR)?,
+            num("Front Right Wheel", "stiffness", c.tyre[1], STIFFNESS)?,
+            num("Front Right Wheel", "dynamic friction", c.tyre[2], FRACTION)?,
         ];
-        c.wheel_inertia = num("Front Right Wheel", "inertia", c.wheel_inertia);
-        c.spring = [num("Front Right Suspension", "spring", c.spring[0]), num("Front Right Suspension", "bellcrank", c.spring[1])];
+        c.wheel_inertia = num("Front Right Wheel", "inertia", c.wheel_inertia, INERTIA)?;
+        c.spring = [
+            num("Front Right Suspension", "spring", c.spring[0], SPRING)?,
+            num("Front Right Suspension", "bellcrank", c.spring[1], RATIO)?,
+        ];
         c.brake_system = [
-            num("Brake System", "front-rear brake repartition", c.brake_system[0]),
-            num("Brake System", "max pressure", c.brake_system[1]),
+            num("Brake System", "front-rear brake repartition", c.brake_system[0], FRACTION)?,
+            num("Brake System", "max pressure", c.brake_system[1], PRESSURE)?,
         ];
         for (k, brake) in ["Front Right Brake", "Rear Right Brake"].iter().enumerate() {
-            c.brakes[k] =
-                [num(brake, "disk diameter", c.brakes[k][0]), num(brake, "piston area", c.brakes[k][1]), num(brake, "mu", c.brakes[k][2])];
+            c.brakes[k] = [
+                num(brake, "disk diameter", c.brakes[k][0], SIZE)?,
+                num(brake, "piston area", c.brakes[k][1], AREA)?,
+                num(brake, "mu", c.brakes[k][2], FACTOR)?,
+            ];
         }
-        c.steer = [num("Steer", "steer lock", c.steer[0]), num("Steer", "max steer speed", c.steer[1])];
-        c
+        c.steer = [num("Steer", "steer lock", c.steer[0], STEER_LOCK)?, num("Steer", "max steer speed", c.steer[1], STEER_RATE)?];
+        Ok(c)
     }
 
     /// Loads `<torcs data>/cars/NAME/NAME.xml` merged over car1-trb1's values.
     pub fn load(name: &str, torcs_data: &std::path::Path) -> Result<CarSpec, crate::params::ParamsError> {
         let path = torcs_data.join("cars").join(name).join(format!("{name}.xml"));
         let params = Params::read(&path)?;
-        Ok(CarSpec::from_params(&params, &CarSpec::car1_trb1()))
+        CarSpec::from_params(&params, &CarSpec::car1_trb1())
     }
 }
 

@@ -119,6 +119,27 @@ impl Params {
     pub fn error(&self, section: &str, message: impl Into<String>) -> ParamsError {
         ParamsError::Value { path: self.path.clone(), section: section.into(), message: message.into() }
     }
+
+    /// The number `name` of `section` (at path `at`) if it is there, refused
+    /// unless it lies in `range`: numbers that parse but make no sense
+    /// (NaN, infinite, huge, zero or negative where that is impossible)
+    /// stop here, the field named, before they reach the geometry or the
+    /// dynamics.
+    pub fn num_in(
+        &self,
+        section: &Section,
+        at: &str,
+        name: &str,
+        range: std::ops::RangeInclusive<f64>,
+    ) -> Result<Option<f64>, ParamsError> {
+        match section.num(name) {
+            Some(v) if !range.contains(&v) => Err(self.error(
+                at,
+                format!("`{name}` = {v} (SI) is outside {} to {}", range.start(), range.end()),
+            )),
+            v => Ok(v),
+        }
+    }
 }
 
 fn fill(section: &mut Section, node: roxmltree::Node<'_, '_>, path: &Path, at: &str) -> Result<(), ParamsError> {

@@ -2,9 +2,16 @@
 //! listens on `port + i`; a client identifies with `SCR(init ...)` and gets
 //! `***identified***`; every tick each car is sent its sensor message and the
 //! server waits up to the timeout for the answer, reusing the last action
-//! when none comes (a late answer stays queued, as in TORCS); `(meta 1)`
-//! restarts the race (`***restart***`, then a new init); the end of the race
-//! is `***shutdown***`.
+//! when none comes; `(meta 1)` restarts the race (`***restart***`, then a
+//! new init); the end of the race is `***shutdown***`.
+//!
+//! One departure from TORCS: before each sensor message goes out, the
+//! answers already queued from the client are discarded (a restart request
+//! among them is still honoured). They answer older messages: TORCS takes
+//! the first datagram it finds as the answer to the message it just sent,
+//! so a late or duplicated answer steers the car one tick late, and every
+//! further duplicate adds a tick of delay (measured: 10 % duplicated
+//! datagrams crash a car that drives cleanly without them).
 
 use std::{
     io,
@@ -119,6 +126,28 @@ impl Server {
         Ok(())
     }
 
+    /// Discards what car `i`'s client sent before this tick's message: late
+    /// answers and duplicates of answers already taken. Returns whether one
+    /// of them asked for a restart.
+    fn discard_queued(&self, i: usize, buf: &mut [u8]) -> io::Result<bool> {
+        let c = &self.clients[i];
+        c.socket.set_nonblocking(true)?;
+        let mut restart = false;
+        let drained = loop {
+            match c.socket.recv_from(buf) {
+                Ok((n, from)) if Some(from) == c.peer => {
+                    restart |= scr::parse_action(&buf[..n]).is_ok_and(|a| a.meta == 1);
+                }
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break Ok(restart),
+                Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => {}
+                Err(e) => break Err(e),
+            }
+        };
+        c.socket.set_nonblocking(false)?;
+        drained
+    }
+
     /// Waits up to the timeout for car `i`'s answer.
     fn answer(&self, i: usize, buf: &mut [u8]) -> io::Result<Option<Action>> {
         let c = &self.clients[i];
@@ -164,10 +193,16 @@ impl Server {
             finish.update(session, self.config.laps);
             let finished = finish.all() || self.config.max_ticks.is_some_and(|m| ticks >= m);
             for i in 0..cars {
-                let sensors = session.sensors(i);
-                let n = ServerMessage::Sensors(sensors).emit(&mut out).map_err(io::Error::other)?;
-                self.send(i, &out[..n])?;
-                match self.answer(i, &mut buf)? {
+                let restart_queued = self.discard_queued(i, &mut buf)?;
+                let answer = if restart_queued {
+                    Some(Action { meta: 1, ..Action::default() })
+                } else {
+                    let sensors = session.sensors(i);
+                    let n = ServerMessage::Sensors(sensors).emit(&mut out).map_err(io::Error::other)?;
+                    self.send(i, &out[..n])?;
+                    self.answer(i, &mut buf)?
+                };
+                match answer {
                     Some(a) if a.meta == 1 => {
                         restarts += 1;
                         self.send(i, b"***restart***\0")?;

@@ -83,7 +83,7 @@
       </section>
       <section name="finish straight">
         <attstr name="type" val="str"/>
-        <attnum name="lg" unit="m" val="150"/>
+        <attnum name="lg" unit="m" val="300"/>
       </section>
     </section>
   </section>

@@ -28,4 +28,6 @@ pub mod replay;
 
 pub mod race;
 
+pub mod proxy;
+
 pub mod torcs;

@@ -12,13 +12,19 @@ use sim::{
 };
 
 /// Starts a server for `cars` cars on ephemeral loopback ports; returns the
-/// ports and the thread that returns the race report.
+/// ports and the thread that returns the race report. It waits 200 ms for
+/// each answer, so that a loaded machine never times out.
 pub fn start_server(track: &str, laps: u32, cars: usize) -> (Vec<u16>, thread::JoinHandle<RaceReport>) {
+    start_server_with(track, laps, cars, Duration::from_millis(200))
+}
+
+/// [`start_server`] waiting `timeout` for each answer (TORCS: 10 ms).
+pub fn start_server_with(track: &str, laps: u32, cars: usize, timeout: Duration) -> (Vec<u16>, thread::JoinHandle<RaceReport>) {
     let config = ServerConfig {
         laps,
         port: 0,
         bind: [127, 0, 0, 1].into(),
-        timeout: Duration::from_millis(200),
+        timeout,
         realtime: false,
         max_ticks: Some(30_000),
         verbose: false,

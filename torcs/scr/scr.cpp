@@ -14,8 +14,10 @@
  * SCR_BASE_PORT + i (3001 + i by default). Per control tick (0.02 s of race
  * time) it sends every SCR sensor, waits for the client's action up to
  * SCR_TIMEOUT_US (10000 us by default), reuses the last action on timeout,
- * and applies it. `(meta 1)` answers `***restart***` and ends the race
- * cleanly; the end of the race sends `***shutdown***`.
+ * and applies it; answers still queued from earlier ticks are discarded
+ * before each new message goes out (see discard_queued). `(meta 1)` answers
+ * `***restart***` and ends the race cleanly; the end of the race sends
+ * `***shutdown***`.
  *
  * Environment: SCR_BASE_PORT, SCR_TIMEOUT_US, SCR_NOISY=1 (the `-noisy`
  * sensor noise), SCR_SEED (its generator's seed), SCR_IDENTIFY_TIMEOUT_S
@@ -425,6 +427,27 @@ void identify(int index) {
 
 /* ---- the robot interface -------------------------------------------------- */
 
+/* Discards what the client sent before this tick's message: answers to older
+ * ticks, late or duplicated (TORCS's own SCR server would take the first of
+ * them as this tick's answer, steering a tick late). A re-identifying client
+ * is still accepted and a restart asked among them still counts: returns
+ * whether one did. */
+bool discard_queued(Client &c) {
+    bool restart = false;
+    char buf[4096];
+    for (;;) {
+        sockaddr_in from{};
+        socklen_t len = sizeof from;
+        int n = recvfrom(c.sock, buf, sizeof buf - 1, MSG_DONTWAIT, (sockaddr *)&from, &len);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            return restart; /* EAGAIN: nothing left */
+        }
+        buf[n] = 0;
+        if (!accept_init(c, buf, from) && parse_action(buf).meta == 1) restart = true;
+    }
+}
+
 void new_track(int, tTrack *track, void *, void **settings, tSituation *) {
     current_track = track;
     *settings = nullptr; /* the car's own setup */
@@ -437,15 +460,18 @@ void drive(int index, tCarElt *car, tSituation *s) {
     memset(&car->ctrl, 0, sizeof car->ctrl);
     car->_brakeCmd = 1.0f;
     if (c.restarting) return; /* the race is ending: the client waits for the next */
-    std::string msg = sensors(index, car, s);
-    send_to(c, msg);
     char buf[4096];
     sockaddr_in from{};
     Action a = c.last;
-    if (receive(c, buf, sizeof buf, settings.timeout_us, &from) > 0) {
-        if (!accept_init(c, buf, from)) a = parse_action(buf); /* else a client re-identifying */
+    if (discard_queued(c)) {
+        a.meta = 1;
     } else {
-        printf("Timeout for client answer\n");
+        send_to(c, sensors(index, car, s));
+        if (receive(c, buf, sizeof buf, settings.timeout_us, &from) > 0) {
+            if (!accept_init(c, buf, from)) a = parse_action(buf); /* else a client re-identifying */
+        } else {
+            printf("Timeout for client answer\n");
+        }
     }
     if (a.meta == 1) {
         send_to(c, "***restart***");

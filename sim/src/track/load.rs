@@ -4,6 +4,7 @@
 
 use std::{
     fmt,
+    ops::RangeInclusive,
     path::{Path, PathBuf},
     sync::Arc,
 };
@@ -72,9 +73,7 @@ impl Track {
             return Track::from_file(as_path);
         }
         if let Some((name, text)) = BUNDLED_TRACKS.iter().find(|(n, _)| *n == name_or_path) {
-            let path = PathBuf::from(format!("<bundled>/{name}.xml"));
-            let params = Params::parse(text, Path::new("."), &path)?;
-            return Ok(build(&params)?);
+            return Track::parse(text, Path::new(&format!("<bundled>/{name}.xml")));
         }
         let mut searched = vec![PathBuf::from("<bundled tracks>")];
         for category in ["road", "oval", "dirt"] {
@@ -110,6 +109,13 @@ impl Track {
         let params = Params::read(path)?;
         Ok(build(&params)?)
     }
+
+    /// A track from XML text; `path` names it in errors and places its
+    /// `SYSTEM` entities.
+    pub fn parse(text: &str, path: &Path) -> Result<Track, TrackError> {
+        let params = Params::parse(text, path.parent().unwrap_or(Path::new(".")), path)?;
+        Ok(build(&params)?)
+    }
 }
 
 /// Side state carried from segment to segment, as TORCS does.
@@ -119,12 +125,32 @@ struct SideState {
     surface: String,
 }
 
-fn surface(params: &Params, name: &str) -> Surface {
-    let Some(s) = params.root.path("Surfaces").and_then(|s| s.section(name)) else { return Surface::DEFAULT };
-    Surface {
-        friction: s.num("friction").unwrap_or(Surface::DEFAULT.friction),
-        rolling_resistance: s.num("rolling resistance").unwrap_or(Surface::DEFAULT.rolling_resistance),
-    }
+// What a track's numbers may be (SI). Real tracks lie far inside these
+// (torcs-data 1.3.7: widths 10-30 m, radii 10-3550 m, straights up to
+// 550 m, arcs up to 180 degrees); outside them the geometry is meaningless
+// and, for huge or tiny values, its tables would not fit in memory.
+const TRACK_WIDTH: RangeInclusive<f64> = 1.0..=200.0;
+const SIDE_WIDTH: RangeInclusive<f64> = 0.0..=1000.0;
+const SEGMENT_LENGTH: RangeInclusive<f64> = 0.01..=100_000.0;
+const RADIUS: RangeInclusive<f64> = 0.01..=100_000.0;
+const ARC: RangeInclusive<f64> = 1e-6..=2.0 * std::f64::consts::PI;
+const STEP_LENGTH: RangeInclusive<f64> = 0.0..=100_000.0;
+const MAX_STEPS: usize = 10_000;
+const GRIP: RangeInclusive<f64> = 0.0..=10.0;
+const GRID_DISTANCE: RangeInclusive<f64> = -10_000.0..=10_000.0;
+/// Longest lap, m: the O(1) lookup keeps an entry per metre.
+const MAX_LAP: f64 = 100_000.0;
+/// How far the end of the last segment may be from the start line, m:
+/// TORCS's own tracks close within centimetres.
+pub const MAX_RING_GAP: f64 = 1.0;
+
+fn surface(params: &Params, name: &str) -> Result<Surface, ParamsError> {
+    let Some(s) = params.root.path("Surfaces").and_then(|s| s.section(name)) else { return Ok(Surface::DEFAULT) };
+    let at = format!("Surfaces/{name}");
+    Ok(Surface {
+        friction: params.num_in(s, &at, "friction", GRIP)?.unwrap_or(Surface::DEFAULT.friction),
+        rolling_resistance: params.num_in(s, &at, "rolling resistance", GRIP)?.unwrap_or(Surface::DEFAULT.rolling_resistance),
+    })
 }
 
 fn build(params: &Params) -> Result<Track, ParamsError> {
@@ -136,20 +162,21 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
         .find(|n| main.section(n).is_some())
         .ok_or_else(|| params.error("Main Track", "no `Track Segments` section"))?;
     let list = main.section(list_name).ok_or_else(|| params.error("Main Track", "no segments"))?;
-    let width = main.num("width").unwrap_or(15.0);
-    if width.is_nan() || width <= 0.0 {
-        return Err(params.error("Main Track", "width must be positive"));
-    }
-    let global_step = main.num("profil steps length").unwrap_or(0.0);
+    let width = params.num_in(main, "Main Track", "width", TRACK_WIDTH)?.unwrap_or(15.0);
+    let global_step = params.num_in(main, "Main Track", "profil steps length", STEP_LENGTH)?.unwrap_or(0.0);
     let mut material = main.str("surface").unwrap_or("asphalt").to_string();
-    let side_init = |name: &str| {
+    let side_init = |name: &str| -> Result<SideState, ParamsError> {
         let s = main.section(name);
-        SideState {
-            width: s.and_then(|s| s.num("width")).unwrap_or(0.0),
+        let width = match s {
+            Some(s) => params.num_in(s, &format!("Main Track/{name}"), "width", SIDE_WIDTH)?,
+            None => None,
+        };
+        Ok(SideState {
+            width: width.unwrap_or(0.0),
             surface: s.and_then(|s| s.str("surface")).unwrap_or("grass").to_string(),
-        }
+        })
     };
-    let mut sides = [side_init("Left Side"), side_init("Right Side")];
+    let mut sides = [side_init("Left Side")?, side_init("Right Side")?];
 
     let mut segments: Vec<Segment> = Vec::new();
     let (mut x, mut y, mut heading) = (0.0f64, 0.0f64, 0.0f64);
@@ -166,7 +193,9 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
         material = seg.str("surface").unwrap_or(&material).to_string();
         for (side, name) in sides.iter_mut().zip(["Left Side", "Right Side"]) {
             if let Some(s) = seg.section(name) {
-                side.width = s.num("end width").or(s.num("width")).unwrap_or(side.width);
+                let at = format!("{at}/{name}");
+                let end_width = params.num_in(s, &at, "end width", SIDE_WIDTH)?;
+                side.width = end_width.or(params.num_in(s, &at, "width", SIDE_WIDTH)?).unwrap_or(side.width);
                 if let Some(m) = s.str("surface") {
                     side.surface = m.to_string();
                 }
@@ -174,28 +203,30 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
         }
         let (length, radius, end_radius, arc) = match kind {
             Kind::Straight => {
-                let lg = seg.num("lg").ok_or_else(|| params.error(&at, "straight without `lg`"))?;
-                (lg, 0.0, 0.0, 0.0)
+                let lg = params.num_in(seg, &at, "lg", SEGMENT_LENGTH)?;
+                (lg.ok_or_else(|| params.error(&at, "straight without `lg`"))?, 0.0, 0.0, 0.0)
             }
             Kind::Left | Kind::Right => {
-                let r = seg.num("radius").ok_or_else(|| params.error(&at, "curve without `radius`"))?;
-                let re = seg.num("end radius").unwrap_or(r);
-                let arc = seg.num("arc").ok_or_else(|| params.error(&at, "curve without `arc`"))?;
-                if r <= width / 2.0 || re <= width / 2.0 || arc <= 0.0 || r.is_nan() || re.is_nan() || arc.is_nan() {
-                    return Err(params.error(&at, "radius must exceed half the width, arc must be positive"));
+                let r = params.num_in(seg, &at, "radius", RADIUS)?;
+                let r = r.ok_or_else(|| params.error(&at, "curve without `radius`"))?;
+                let re = params.num_in(seg, &at, "end radius", RADIUS)?.unwrap_or(r);
+                let arc = params.num_in(seg, &at, "arc", ARC)?;
+                let arc = arc.ok_or_else(|| params.error(&at, "curve without `arc`"))?;
+                if r <= width / 2.0 || re <= width / 2.0 {
+                    return Err(params.error(&at, format!("`radius` must exceed half the width ({} m)", width / 2.0)));
                 }
                 ((r + re) / 2.0 * arc, r, re, arc)
             }
         };
-        if length.is_nan() || length <= 0.0 {
-            return Err(params.error(&at, "segment length must be positive"));
+        if !SEGMENT_LENGTH.contains(&length) {
+            return Err(params.error(&at, format!("its length, {length} m, is outside {SEGMENT_LENGTH:?}")));
         }
-        let steps = profil_steps(seg, length, global_step);
+        let steps = profil_steps(params, seg, &at, length, global_step)?;
         let name: Arc<str> = seg.name.as_str().into();
-        let main_surface = surface(params, &material);
+        let main_surface = surface(params, &material)?;
         let side_values = [
-            Side { width: sides[0].width, surface: surface(params, &sides[0].surface) },
-            Side { width: sides[1].width, surface: surface(params, &sides[1].surface) },
+            Side { width: sides[0].width, surface: surface(params, &sides[0].surface)? },
+            Side { width: sides[1].width, surface: surface(params, &sides[1].surface)? },
         ];
         // Sub-segment lengths and radii (track4.cpp: a spiral keeps the
         // length per step and steps the radius so the arcs add up).
@@ -248,44 +279,55 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
             x = end[0];
             y = end[1];
             total += sub_length;
+            if total > MAX_LAP {
+                return Err(params.error(&at, format!("the lap is longer than {MAX_LAP} m here")));
+            }
             segments.push(s);
             if kind != Kind::Straight {
                 r += dradius;
             }
         }
     }
+    let list_at = format!("Main Track/{list_name}");
     if segments.is_empty() {
-        return Err(params.error(&format!("Main Track/{list_name}"), "no segments"));
+        return Err(params.error(&list_at, "no segments"));
+    }
+    // A ring: the last segment ends where the first begins.
+    let gap = (x - segments[0].start[0]).hypot(y - segments[0].start[1]);
+    if !(gap <= MAX_RING_GAP) {
+        return Err(params.error(&list_at, format!("the segments do not close: the last ends {gap:.1} m from the start line")));
     }
     let header = root.section("Header");
     let name = header.and_then(|h| h.str("name")).unwrap_or(&root.name).to_string();
     let category = header.and_then(|h| h.str("category")).unwrap_or("road").to_string();
-    Ok(Track::new(name, category, segments, grid(root)))
+    Ok(Track::new(name, category, segments, grid(params)?))
 }
 
-fn profil_steps(seg: &Section, length: f64, global_step: f64) -> usize {
+fn profil_steps(params: &Params, seg: &Section, at: &str, length: f64, global_step: f64) -> Result<usize, ParamsError> {
     if seg.str("profil") == Some("linear") {
-        return 1;
+        return Ok(1);
     }
-    let steps = seg.num("profil steps").unwrap_or(1.0) as i64;
+    let steps = params.num_in(seg, at, "profil steps", 0.0..=MAX_STEPS as f64)?.unwrap_or(1.0) as usize;
     if steps == 1 {
-        let step_length = seg.num("profil steps length").unwrap_or(global_step);
+        let step_length = params.num_in(seg, at, "profil steps length", STEP_LENGTH)?.unwrap_or(global_step);
         if step_length > 0.0 {
-            return (length / step_length) as usize + 1;
+            return Ok(((length / step_length) as usize + 1).min(MAX_STEPS));
         }
-        return 1;
+        return Ok(1);
     }
-    steps.clamp(1, 10_000) as usize
+    Ok(steps.clamp(1, MAX_STEPS))
 }
 
-fn grid(root: &Section) -> Grid {
+fn grid(params: &Params) -> Result<Grid, ParamsError> {
     let d = Grid::default();
-    let Some(g) = root.section("Starting Grid") else { return d };
-    Grid {
-        rows: g.num("rows").map_or(d.rows, |r| (r as usize).max(1)),
-        distance_to_start: g.num("distance to start").unwrap_or(d.distance_to_start),
-        distance_between_columns: g.num("distance between columns").unwrap_or(d.distance_between_columns),
-        offset_within_column: g.num("offset within a column").unwrap_or(d.offset_within_column),
+    let Some(g) = params.root.section("Starting Grid") else { return Ok(d) };
+    let at = "Starting Grid";
+    let distance = |name: &str, default: f64| Ok::<_, ParamsError>(params.num_in(g, at, name, GRID_DISTANCE)?.unwrap_or(default));
+    Ok(Grid {
+        rows: params.num_in(g, at, "rows", 1.0..=100.0)?.map_or(d.rows, |r| r as usize),
+        distance_to_start: distance("distance to start", d.distance_to_start)?,
+        distance_between_columns: distance("distance between columns", d.distance_between_columns)?,
+        offset_within_column: distance("offset within a column", d.offset_within_column)?,
         pole_side: if g.str("pole position side") == Some("right") { -1.0 } else { 1.0 },
-    }
+    })
 }

@@ -14,7 +14,7 @@
 mod load;
 mod raycast;
 
-pub use load::{torcs_data_dir, TrackError, BUNDLED_TRACKS};
+pub use load::{torcs_data_dir, TrackError, BUNDLED_TRACKS, MAX_RING_GAP};
 
 use std::f64::consts::PI;
 
