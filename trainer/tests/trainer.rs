@@ -325,3 +325,78 @@ fn the_actor_learning_rate_falls_linearly_to_its_end_fraction() {
     let constant = TrainConfig { actor_lr_end: 1.0, ..config.clone() };
     assert_eq!(constant.actor_lr(900), constant.agent.lr_actor);
 }
+
+/// A checkpoint's tensors, its metadata without the wall time.
+fn checkpoint_without_wall_time(run: &Path) -> (Vec<(String, Tensor)>, serde_json::Value) {
+    let mut named = Tensor::load_multi(run.join("checkpoint.ot")).unwrap();
+    let at = named.iter().position(|(n, _)| n == "meta.json").expect("meta.json in the checkpoint");
+    let (_, meta) = named.remove(at);
+    let mut meta: serde_json::Value = serde_json::from_slice(&Vec::<u8>::try_from(meta).unwrap()).unwrap();
+    meta[0]["wall_s"] = serde_json::Value::Null;
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    (named, meta)
+}
+
+/// SIGKILL at random moments (`OPGD_KILLS`, 4 by default; the README's
+/// command asks for 20), each time `--resume`d: the run ends with the
+/// metrics, evaluations, checkpoint and model files of an uninterrupted
+/// run, wall time aside.
+#[test]
+fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
+    let kills: usize = std::env::var("OPGD_KILLS").ok().and_then(|k| k.parse().ok()).unwrap_or(4);
+    let config = TrainConfig { checkpoint_every: 10, eval_every: 500, ..small(Algo::Opgd, 1500) };
+    let (whole, killed) = (run_dir("kill-whole"), run_dir("kill-killed"));
+    let file = run_dir("kill-config.json");
+    std::fs::write(&file, serde_json::to_vec(&config).unwrap()).unwrap();
+    let trainer = |out: &Path, resume: bool| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"));
+        cmd.args(["--cpu", "train-config", "--config"]).arg(&file).arg("--out").arg(out);
+        if resume {
+            cmd.arg("--resume");
+        }
+        cmd.stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null());
+        cmd
+    };
+    let started = std::time::Instant::now();
+    assert!(trainer(&whole, false).status().unwrap().success());
+    let whole_s = started.elapsed().as_secs_f64();
+
+    let mut rng = sim::rng::Rng::new(0x5EED);
+    let (mut killed_runs, mut mid_checkpoint) = (0, 0);
+    loop {
+        let mut child = trainer(&killed, true).spawn().unwrap();
+        if killed_runs < kills {
+            // Anywhere from start-up on; on average the lives add up to
+            // less than one whole run (each also starts up and repeats the
+            // steps since its checkpoint), so the kills land before the end.
+            let life = 2.0 * whole_s / (kills + 1) as f64 * rng.next_f64();
+            std::thread::sleep(std::time::Duration::from_secs_f64(life));
+            if child.try_wait().unwrap().is_none() {
+                child.kill().unwrap(); // SIGKILL
+                child.wait().unwrap();
+                killed_runs += 1;
+                mid_checkpoint += killed.join("checkpoint.ot.tmp").exists() as usize;
+                continue;
+            }
+        }
+        assert!(child.wait().unwrap().success(), "the last, unkilled run fails");
+        break;
+    }
+    eprintln!("{killed_runs} kills ({mid_checkpoint} during a checkpoint write) of a {whole_s:.1} s run");
+    // A life that outlives its draw finishes the run early: rare, harmless.
+    assert!(2 * killed_runs >= kills, "only {killed_runs} of {kills} kills landed in a running trainer");
+    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&killed));
+    assert!(whole.join("evals.csv").exists(), "the run evaluated its policy");
+    for file in ["policy.model", "best.model", "evals.csv", "config.json"] {
+        assert_eq!(whole.join(file).exists(), killed.join(file).exists(), "{file}");
+        if whole.join(file).exists() {
+            assert_eq!(read(&whole.join(file)), read(&killed.join(file)), "{file}");
+        }
+    }
+    let ((a, meta_a), (b, meta_b)) = (checkpoint_without_wall_time(&whole), checkpoint_without_wall_time(&killed));
+    assert_eq!(meta_a, meta_b);
+    assert_eq!(a.len(), b.len());
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(x.equal(y), "checkpoint tensor {name}");
+    }
+}
