@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs every fuzz target for N seconds (default 60) on the stable toolchain.
-# The corpus is seeded from the real TORCS captures in tests/data/torcs/.
+# The corpus is seeded from the real TORCS captures in tests/data/torcs/
+# and the track and car files of torcs-data.
 #   scripts/fuzz.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,10 +29,16 @@ mkdir -p "$corpus/init_parse"
 printf 'SCR(init -90 -75 -60 -45 -30 -20 -15 -10 -5 0 5 10 15 20 30 45 60 75 90)' > "$corpus/init_parse/standard"
 printf 'SCR(init -45 0 45)' > "$corpus/init_parse/short-fan"
 cargo run -q -p export --features std --example seed_model -- "$corpus/model_load"
+# Track and car XML from torcs-data (installed by make setup) and the bundled tracks.
+data="${TORCS_DATA:-/usr/share/games/torcs}"
+mkdir -p "$corpus/track_load" "$corpus/car_load"
+cp sim/tracks/*.xml "$corpus/track_load/"
+for f in "$data"/tracks/*/*/*.xml; do [ -f "$f" ] && cp "$f" "$corpus/track_load/"; done
+for f in "$data"/cars/*/*.xml "$data"/categories/*.xml; do [ -f "$f" ] && cp "$f" "$corpus/car_load/"; done
 
 cd fuzz
 cargo fuzz build -O
-for target in sensors_roundtrip action_parse init_parse model_load; do
+for target in sensors_roundtrip action_parse init_parse model_load track_load car_load; do
   echo "== fuzz $target for ${SECONDS_PER_TARGET}s"
   log="$(mktemp)"
   status=0
