@@ -62,6 +62,9 @@ struct ServeArgs {
     /// Stop after this many ticks even if the race is not over.
     #[arg(long)]
     max_ticks: Option<u64>,
+    /// Print the ticks so far and ticks/s to stderr every this many seconds.
+    #[arg(long)]
+    progress_s: Option<f64>,
     /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
     #[arg(long)]
     torcs_data: Option<PathBuf>,
@@ -127,6 +130,7 @@ fn serve(args: ServeArgs) -> Result<()> {
         realtime: args.realtime,
         max_ticks: args.max_ticks,
         verbose: true,
+        progress_every: args.progress_s.map(Duration::from_secs_f64),
     };
     let mut server = Server::bind(config, args.cars)?;
     eprintln!(

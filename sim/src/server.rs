@@ -44,6 +44,8 @@ pub struct ServerConfig {
     pub max_ticks: Option<u64>,
     /// Print progress lines (identification, timeouts) to stderr.
     pub verbose: bool,
+    /// Also print the ticks so far and the rate every this often.
+    pub progress_every: Option<Duration>,
 }
 
 /// What the race did.
@@ -187,6 +189,7 @@ impl Server {
         // Each car's result, frozen when it finishes (TORCS keeps simulating
         // finished cars until the last one is in).
         let mut finish = FinishLine::new(cars);
+        let mut last_report = (Instant::now(), 0u64);
         'race: loop {
             // Decided before this tick's messages go out, so every client sees
             // the tick that finished the race (its lap clock restarting).
@@ -227,6 +230,13 @@ impl Server {
             }
             session.step_all(&actions);
             ticks += 1;
+            if let Some(every) = self.config.progress_every {
+                if last_report.0.elapsed() >= every {
+                    let rate = (ticks - last_report.1) as f64 / last_report.0.elapsed().as_secs_f64();
+                    eprintln!("tick {ticks}: {rate:.0} ticks/s");
+                    last_report = (Instant::now(), ticks);
+                }
+            }
             if self.config.realtime {
                 let due = started + Duration::from_secs_f64(ticks as f64 * TICK);
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {

@@ -28,6 +28,7 @@ pub fn start_server_with(track: &str, laps: u32, cars: usize, timeout: Duration)
         realtime: false,
         max_ticks: Some(30_000),
         verbose: false,
+        progress_every: None,
     };
     let mut server = Server::bind(config, cars).expect("bind loopback ports");
     let ports = server.ports();
