@@ -28,6 +28,8 @@ pub mod replay;
 
 pub mod race;
 
+pub mod procs;
+
 pub mod proxy;
 
 pub mod torcs;

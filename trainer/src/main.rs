@@ -316,6 +316,7 @@ fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &st
             if resume {
                 cmd.arg("--resume");
             }
+            end_with_parent(&mut cmd);
             running.push((cmd.spawn().context("cannot start a training process")?, format!("{algo:?} seed {seed}")));
         }
         if running.is_empty() {
@@ -339,6 +340,23 @@ fn compare_in_processes(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &st
         eprintln!("compare: {name} done");
     }
     trainer::compare::finish(base, &grid, out)
+}
+
+/// A run ends when `compare` does, however it ends (a SIGTERM or SIGKILL
+/// to `compare` alone included): no orphan keeps training. Its checkpoint
+/// and `metrics.csv` stay as they were, and `compare --resume` goes on.
+fn end_with_parent(cmd: &mut std::process::Command) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl is async-signal-safe and touches no memory of ours.
+    unsafe {
+        use std::os::unix::process::CommandExt;
+        cmd.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
 }
 
 fn run() -> Result<()> {

@@ -316,6 +316,35 @@ fn compare_in_two_processes_summarises_every_run() {
 }
 
 #[test]
+fn compare_killed_leaves_no_training_process_behind() {
+    let mut compare = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["compare", "--algos", "opgd", "--seeds", "2", "--jobs", "2", "--steps", "100000", "--track", "opgd-oval"])
+        .args(["--hidden", "32,32", "--batch", "16"])
+        .arg("--out")
+        .arg(run_dir("compare-killed"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    let runs = loop {
+        let runs = tests::procs::children(compare.id());
+        if runs.len() == 2 {
+            break runs;
+        }
+        assert!(started.elapsed().as_secs() < 30, "compare started {} runs", runs.len());
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    compare.kill().unwrap(); // SIGKILL: compare itself gets no say
+    compare.wait().unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while runs.iter().any(|&pid| tests::procs::alive(pid)) {
+        assert!(std::time::Instant::now() < deadline, "training processes outlived compare");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+#[test]
 fn the_actor_learning_rate_falls_linearly_to_its_end_fraction() {
     let config = TrainConfig { steps: 1100, learning_starts: 100, actor_lr_end: 0.1, ..small(Algo::Opgd, 0) };
     let lr = |step| config.actor_lr(step) / config.agent.lr_actor;

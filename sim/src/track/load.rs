@@ -294,7 +294,7 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
     }
     // A ring: the last segment ends where the first begins.
     let gap = (x - segments[0].start[0]).hypot(y - segments[0].start[1]);
-    if !(gap <= MAX_RING_GAP) {
+    if gap.is_nan() || gap > MAX_RING_GAP {
         return Err(params.error(&list_at, format!("the segments do not close: the last ends {gap:.1} m from the start line")));
     }
     let header = root.section("Header");
