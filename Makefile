@@ -42,6 +42,9 @@ setup: torch
 	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
 	@command -v c++ >/dev/null || { apt-get update -qq && apt-get install -y -qq g++; }
 	@command -v zcat >/dev/null || { apt-get update -qq && apt-get install -y -qq gzip; }
+	@# QEMU's Cortex-M4 board for the firmware test.
+	@command -v qemu-system-arm >/dev/null || \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends qemu-system-arm; }
 	@# Real TORCS tracks for the simulator's fidelity tests (Debian's torcs-data).
 	@test -f /usr/share/games/torcs/tracks/road/g-track-1/g-track-1.xml || [ -n "$${TORCS_DATA:-}" ] || \
 	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends torcs-data; }
@@ -61,7 +64,7 @@ torcs:
 # OPGD_REQUIRE_TORCS: the real-TORCS tests fail instead of skipping.
 test: setup torcs
 	$(CARGO) build -q -p bot
-	OPGD_REQUIRE_TORCS=1 $(CARGO) test --workspace
+	OPGD_REQUIRE_TORCS=1 OPGD_REQUIRE_QEMU=1 $(CARGO) test --workspace
 	$(MAKE) --no-print-directory check-no-std lint
 	scripts/fuzz.sh 15
 
@@ -72,11 +75,15 @@ check-no-std:
 	$(CARGO) build -q -p runtime --target $(NO_STD_TARGET) --no-default-features --features nalgebra
 	@if $(CARGO) tree -p runtime --features nalgebra -e features | grep -F '"std"'; then \
 	  echo "runtime's tree has a std feature on" >&2; exit 1; fi
-	@echo "runtime: no_std on $(NO_STD_TARGET), no std feature in its tree"
+	@# A firmware binary with the default features and no global allocator.
+	cd firmware && $(CARGO) build -q --release
+	@if command -v size >/dev/null; then cd firmware && size target/$(NO_STD_TARGET)/release/firmware; fi
+	@echo "runtime: no_std on $(NO_STD_TARGET), no std feature in its tree, links into firmware without an allocator"
 
 lint:
 	$(CARGO) clippy --workspace --all-targets -q -- -D warnings
 	cd fuzz && $(CARGO) clippy -q -- -D warnings
+	cd firmware && $(CARGO) clippy -q -- -D warnings
 
 fuzz: setup
 	scripts/fuzz.sh $(FUZZ_SECONDS)

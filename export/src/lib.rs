@@ -47,7 +47,7 @@ mod write;
 
 pub use read::{load, load_with, weights_needed, LoadError, LoadedModel, LoadedNetwork};
 #[cfg(feature = "std")]
-pub use write::{encode, encode_unchecked, Layer, ModelFile, Network, WriteError};
+pub use write::{encode, encode_unchecked, sample_policy, Layer, ModelFile, Network, WriteError};
 
 use serde::{Deserialize, Serialize};
 

@@ -144,3 +144,13 @@ impl Network {
         Network { role, layers }
     }
 }
+
+/// The model file of a policy of the paper's size (29-300-600-3, ReLU,
+/// steer/pedals head) with seeded [`Network::random`] weights: the same
+/// bytes on every machine, for firmware and parity tests that need a
+/// full-size model without training one.
+pub fn sample_policy(seed: u64) -> Vec<u8> {
+    let policy = Network::random(Role::Policy, &[29, 300, 600, 3], crate::Activation::Relu, crate::Activation::SteerPedals, seed);
+    let file = ModelFile { header: Header::default(), networks: std::vec![policy] };
+    encode(&file).expect("a well-formed network encodes")
+}
