@@ -21,6 +21,7 @@ pub mod nets;
 pub mod noise;
 pub mod opgd;
 pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod td3;
 pub mod train;

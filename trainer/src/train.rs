@@ -18,7 +18,6 @@ use std::{
 
 use anyhow::{bail, Context, Result};
 use export::{Header, ModelFile, Provenance, Refinement};
-use indicatif::{ProgressBar, ProgressStyle};
 use runtime::obs::{ACTION_DIM, OBS_SPEC_VERSION};
 use serde::{Deserialize, Serialize};
 use sim::{rng::Rng, Track};
@@ -31,6 +30,7 @@ use crate::{
     env::{self, Env},
     noise::Noise,
     opgd::Opgd,
+    progress::Reporter,
     replay::Replay,
     td3::Td3,
 };
@@ -353,7 +353,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let mut env = make_env(config)?;
     let mut rng = Rng::from_state(progress.rng);
     if config.imitation_steps > 0 && !progress.imitated {
-        let loss = imitate(agent.as_mut(), env.as_mut(), config, &mut replay, &mut rng, device)?;
+        let loss = imitate(agent.as_mut(), env.as_mut(), config, &mut replay, &mut rng, device, quiet)?;
         if !quiet {
             eprintln!("trainer: imitation warm start, {} steps, actor MSE {loss:.5}", config.imitation_steps);
         }
@@ -374,12 +374,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         obs = step.obs;
     }
 
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(config.steps) };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {per_sec}  eta {eta}  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(progress.step);
+    let mut bar = Reporter::new("steps", config.steps, progress.step, quiet);
     let started = Instant::now();
     let wall_before = progress.wall_s;
     let mut metrics = fs::OpenOptions::new().append(true).open(&metrics_path)?;
@@ -432,7 +427,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             if progress.recent_returns.len() > 10 {
                 progress.recent_returns.remove(0);
             }
-            bar.set_message(format!(
+            bar.message(format!(
                 "ep {} return {:.0} laps {} dist {:.0} m",
                 progress.episode,
                 progress.episode_return,
@@ -448,7 +443,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             trace = EpisodeTrace::default();
             obs = env.reset(progress.episode_seed)?;
         }
-        bar.set_position(progress.step);
+        bar.position(progress.step);
         if config.eval_every > 0 && progress.step % config.eval_every == 0 {
             let ticks = progress.ticks + env.ticks() as u64;
             keep_if_best(agent.as_ref(), config, &mut progress, ticks, out)?;
@@ -460,7 +455,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             save_checkpoint(out, agent.as_ref(), &replay, &progress, config)?;
         }
     }
-    bar.finish_and_clear();
+    bar.finish();
     let model = out.join("policy.model");
     let git = git_revision();
     write_atomic(&model, &model_file(agent.as_ref(), config, progress.step, &git)?)?;
@@ -561,13 +556,16 @@ fn imitate(
     replay: &mut Replay,
     rng: &mut Rng,
     device: Device,
+    quiet: bool,
 ) -> Result<f64> {
     let teacher = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
     let mut states: Vec<f32> = Vec::new();
     let mut labels: Vec<f32> = Vec::new();
     let mut obs = env.reset(config.seed ^ 0xB0B)?;
     let repeat = config.rules().action_repeat;
+    let mut bar = Reporter::new("imitation steps", config.imitation_steps, 0, quiet);
     for k in 0..config.imitation_steps {
+        bar.position(k);
         let clean = runtime::obs::clip_action(teacher.built_in(&env.sensors()));
         // Half the time drive clean, half with noise: both kinds of state.
         // (Full-strength noise, whatever the run's epsilon: narrow data makes
@@ -589,13 +587,18 @@ fn imitate(
     let mut opt = crate::nets::Adam::new(&params, 1e-3);
     let mut loss_value = 0.0;
     let batch = 256.min(n);
-    for _ in 0..(20 * n / batch).max(200) {
+    let fits = (20 * n / batch).max(200);
+    bar.finish();
+    let mut bar = Reporter::new("imitation fits", fits as u64, 0, quiet);
+    for fit in 0..fits {
+        bar.position(fit as u64);
         let idx: Vec<i64> = (0..batch).map(|_| rng.below(n) as i64).collect();
         let idx = Tensor::from_slice(&idx).to_device(device);
         let loss = agent.actor().forward(&x.index_select(0, &idx)).mse_loss(&y.index_select(0, &idx), tch::Reduction::Mean);
         opt.minimize(&params, &loss);
         loss_value = loss.double_value(&[]);
     }
+    bar.finish();
     drop(params);
     agent.sync_actor_target();
     Ok(loss_value)
