@@ -24,6 +24,7 @@ pub mod plot;
 pub mod progress;
 pub mod replay;
 pub mod td3;
+pub mod tensorboard;
 pub mod train;
 
 /// Tells glibc's allocator to keep freed blocks up to 256 MiB for reuse

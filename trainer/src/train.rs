@@ -30,7 +30,9 @@ use crate::{
     env::{self, Env},
     noise::Noise,
     opgd::Opgd,
+    metrics::Episode,
     progress::Reporter,
+    tensorboard::Events,
     replay::Replay,
     td3::Td3,
 };
@@ -349,6 +351,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         write_atomic(&metrics_path, format!("{METRICS_HEADER}\n").as_bytes())?;
         write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
     }
+    let mut events = Events::rewrite(out, &crate::metrics::read(&metrics_path)?)?;
 
     let mut env = make_env(config)?;
     let mut rng = Rng::from_state(progress.rng);
@@ -422,6 +425,20 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
                 q,
                 mc,
             )?;
+            events.episode(&Episode {
+                step: progress.step,
+                ret: progress.episode_return,
+                critic_loss: critic,
+                actor_loss: actor,
+                orth_residual: orth,
+                grad_loss: grad,
+                laps: env.laps(),
+                lap_time: (env.laps() > 0).then_some(s.last_lap_time as f64),
+                ticks: progress.ticks,
+                wall_s: wall_before + started.elapsed().as_secs_f64(),
+                q_estimate: q,
+                mc_return: mc,
+            })?;
             progress.metrics_rows += 1;
             progress.recent_returns.push(progress.episode_return);
             if progress.recent_returns.len() > 10 {

@@ -141,6 +141,24 @@ fn same_seed_same_metrics() {
     assert_eq!(read(&a.join("policy.model")), read(&b.join("policy.model")));
 }
 
+/// The run's TensorBoard events hold one return per `metrics.csv` row, at
+/// the same steps: readable, and nothing duplicated by a resume.
+fn assert_events_follow_metrics(run: &Path) {
+    let rows = trainer::metrics::read(&run.join("metrics.csv")).unwrap();
+    let returns: Vec<(i64, f32)> = trainer::tensorboard::read(&run.join(trainer::tensorboard::FILE))
+        .unwrap()
+        .into_iter()
+        .filter(|(tag, _, _)| tag == "episode/return")
+        .map(|(_, step, v)| (step, v))
+        .collect();
+    assert!(!rows.is_empty());
+    assert_eq!(returns.len(), rows.len(), "{}", run.display());
+    for ((step, v), row) in returns.iter().zip(&rows) {
+        assert_eq!(*step, row.step as i64);
+        assert!((*v as f64 - row.ret).abs() <= 1e-3 * row.ret.abs().max(1.0), "{v} against {}", row.ret);
+    }
+}
+
 #[test]
 fn resume_continues_exactly() {
     tch::set_num_threads(1);
@@ -150,6 +168,8 @@ fn resume_continues_exactly() {
     train(&small(Algo::Td3, 1000), &split, false, Device::Cpu, true).unwrap();
     train(&small(Algo::Td3, 2000), &split, true, Device::Cpu, true).unwrap();
     assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
+    assert_events_follow_metrics(&whole);
+    assert_events_follow_metrics(&split);
     // Provenance differs only in nothing: same steps, same weights.
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
 }
@@ -415,6 +435,7 @@ fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
     // A life that outlives its draw finishes the run early: rare, harmless.
     assert!(2 * killed_runs >= kills, "only {killed_runs} of {kills} kills landed in a running trainer");
     assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&killed));
+    assert_events_follow_metrics(&killed);
     assert!(whole.join("evals.csv").exists(), "the run evaluated its policy");
     for file in ["policy.model", "best.model", "evals.csv", "config.json"] {
         assert_eq!(whole.join(file).exists(), killed.join(file).exists(), "{file}");
