@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use sim::{
     car::{CarParams, CarSpec},
+    params::ParamsError,
     server::{RaceReport, Server, ServerConfig},
     track::{torcs_data_dir, BUNDLED_TRACKS},
     Session, SessionConfig, Track,
@@ -117,7 +118,11 @@ fn serve(args: ServeArgs) -> Result<()> {
     anyhow::ensure!(args.cars >= 1 && args.cars <= 10, "--cars must be 1..=10");
     let spec = match CarSpec::load(&args.car, &data) {
         Ok(spec) => spec,
-        Err(_) if args.car == "car1-trb1" => CarSpec::car1_trb1(),
+        // Not installed: its built-in values. A file that is there but
+        // wrong is an error like any other car's.
+        Err(ParamsError::Io { source, .. }) if args.car == "car1-trb1" && source.kind() == std::io::ErrorKind::NotFound => {
+            CarSpec::car1_trb1()
+        }
         Err(e) => return Err(e).with_context(|| format!("cannot load car `{}`", args.car)),
     };
     let car = CarParams::from_spec(&spec);
