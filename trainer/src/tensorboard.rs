@@ -26,7 +26,7 @@ const CRC32C: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISCSI);
 /// TFRecord's checksum: CRC-32C, rotated and offset.
 fn masked_crc(bytes: &[u8]) -> u32 {
     let crc = CRC32C.checksum(bytes);
-    ((crc >> 15) | (crc << 17)).wrapping_add(0xa282_ead8)
+    crc.rotate_right(15).wrapping_add(0xa282_ead8)
 }
 
 fn varint(out: &mut Vec<u8>, mut v: u64) {
@@ -153,8 +153,12 @@ fn read_varint(b: &[u8], at: &mut usize) -> Result<u64> {
     bail!("varint too long")
 }
 
-/// The fields of a protobuf message: (field, wire type, varint or bytes).
-fn fields(b: &[u8]) -> Result<Vec<(u64, u64, u64, &[u8])>> {
+/// One protobuf field: number, wire type, varint value, bytes (fixed or
+/// length-delimited).
+type Field<'a> = (u64, u64, u64, &'a [u8]);
+
+/// The fields of a protobuf message.
+fn fields(b: &[u8]) -> Result<Vec<Field<'_>>> {
     let mut at = 0;
     let mut out = Vec::new();
     while at < b.len() {
