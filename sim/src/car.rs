@@ -660,11 +660,16 @@ impl Car {
         let m = p.mass + self.fuel;
         let weight = m * G;
         let static_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
-        let long_transfer = self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase;
+        // No more load moves than the axle it leaves carries: beyond that the
+        // car would tip over, and the extra load feeds the tyre forces that
+        // caused it (an instability a tall or light car reaches).
+        let long_transfer = (self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase)
+            .clamp(-(static_axle[1] + down[1]).max(0.0), (static_axle[0] + down[0]).max(0.0));
         let mut fz = [0.0; 4];
         for axle in 0..2 {
             let axle_load = static_axle[axle] + down[axle] + if axle == 0 { -long_transfer } else { long_transfer };
-            let lat = self.last_axle_fy[axle] * p.roll_centre[axle] / (2.0 * p.half_track[axle]);
+            let half = axle_load.max(0.0) / 2.0;
+            let lat = (self.last_axle_fy[axle] * p.roll_centre[axle] / (2.0 * p.half_track[axle])).clamp(-half, half);
             // Lateral force to the left loads the right wheels.
             fz[2 * axle] = (axle_load / 2.0 - lat).max(0.0);
             fz[2 * axle + 1] = (axle_load / 2.0 + lat).max(0.0);

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use sim::{
-    car::CarSpec,
+    car::{Car, CarParams, CarSpec, Controls},
     params::Params,
     track::{torcs_data_dir, MAX_RING_GAP, BUNDLED_TRACKS},
     Track,
@@ -107,4 +107,36 @@ fn every_car_of_torcs_data_loads() {
         }
     }
     assert!(loaded >= 10, "{loaded} cars");
+}
+
+/// Found by the car_load fuzz target: a light car with its centre of
+/// gravity 5.35 m up moved more load onto one axle than the car weighs,
+/// the tyre forces fed the transfer, and within 26 steps at full throttle
+/// the state was NaN. Load transfer is now bounded by the load there is.
+#[test]
+fn a_tall_light_car_stays_finite_at_full_throttle() {
+    let text = r#"<params name="tall" type="template">
+      <section name="Car">
+        <attnum name="mass" unit="kg" val="600.0"/>
+        <attnum name="GC height" unit="m" val="5.35"/>
+        <attnum name="front-rear weight repartition" val="0.45"/>
+      </section>
+      <section name="Engine"><section name="data points">
+        <section name="1"><attnum name="rpm" unit="rpm" val="0"/><attnum name="Tq" unit="N.m" val="2000.0"/></section>
+        <section name="2"><attnum name="rpm" unit="rpm" val="1000"/><attnum name="Tq" unit="N.m" val="150.6"/></section>
+        <section name="3"><attnum name="rpm" unit="rpm" val="2000"/><attnum name="Tq" unit="N.m" val="0.0107"/></section>
+      </section></section>
+    </params>"#;
+    let params = Params::parse(text, Path::new("."), Path::new("tall.xml")).unwrap();
+    let spec = CarSpec::from_params(&params, &CarSpec::car1_trb1()).unwrap();
+    let track = Track::load("opgd-oval").unwrap();
+    let (pos, yaw) = track.grid_slot(0);
+    let mut car = Car::new(CarParams::from_spec(&spec), &track, pos, yaw);
+    for tick in 0..100 {
+        let ctl = Controls { steer: (tick as f64 * 0.1).sin(), accel: 1.0, brake: 0.0, clutch: 0.0, gear: 1 + tick / 40 };
+        let surfaces = car.surfaces(&track);
+        car.step(&ctl, &track, &surfaces);
+        let state = [car.pos[0], car.pos[1], car.vel[0], car.vel[1], car.yaw, car.yaw_rate, car.engine];
+        assert!(state.iter().chain(&car.spin).all(|v| v.is_finite()), "tick {tick}: {car:?}");
+    }
 }
