@@ -825,3 +825,22 @@ impl Car {
         self.track_pos = track.locate(self.pos, self.track_pos.segment);
     }
 }
+
+/// Drives a car from `track`'s pole for `steps` steps at full throttle, the
+/// steering swinging and the gears going up: the first step after which its
+/// state is not finite, with the car then (the car fuzz target's check, and
+/// its regression tests').
+pub fn first_non_finite_step(params: CarParams, track: &Track, steps: usize) -> Option<(usize, Box<Car>)> {
+    let (pos, yaw) = track.grid_slot(0);
+    let mut car = Car::new(params, track, pos, yaw);
+    for step in 0..steps {
+        let ctl = Controls { steer: (step as f64 * 0.1).sin(), accel: 1.0, brake: 0.0, clutch: 0.0, gear: 1 + step as i32 / 40 };
+        let surfaces = car.surfaces(track);
+        car.step(&ctl, track, &surfaces);
+        let state = [car.pos[0], car.pos[1], car.vel[0], car.vel[1], car.yaw, car.yaw_rate, car.engine];
+        if !state.iter().chain(&car.spin).all(|v| v.is_finite()) {
+            return Some((step, Box::new(car)));
+        }
+    }
+    None
+}

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use sim::{
-    car::{Car, CarParams, CarSpec, Controls},
+    car::{first_non_finite_step, CarParams, CarSpec},
     params::Params,
     track::{torcs_data_dir, MAX_RING_GAP, BUNDLED_TRACKS},
     Track,
@@ -130,13 +130,7 @@ fn a_tall_light_car_stays_finite_at_full_throttle() {
     let params = Params::parse(text, Path::new("."), Path::new("tall.xml")).unwrap();
     let spec = CarSpec::from_params(&params, &CarSpec::car1_trb1()).unwrap();
     let track = Track::load("opgd-oval").unwrap();
-    let (pos, yaw) = track.grid_slot(0);
-    let mut car = Car::new(CarParams::from_spec(&spec), &track, pos, yaw);
-    for tick in 0..100 {
-        let ctl = Controls { steer: (tick as f64 * 0.1).sin(), accel: 1.0, brake: 0.0, clutch: 0.0, gear: 1 + tick / 40 };
-        let surfaces = car.surfaces(&track);
-        car.step(&ctl, &track, &surfaces);
-        let state = [car.pos[0], car.pos[1], car.vel[0], car.vel[1], car.yaw, car.yaw_rate, car.engine];
-        assert!(state.iter().chain(&car.spin).all(|v| v.is_finite()), "tick {tick}: {car:?}");
+    if let Some((step, car)) = first_non_finite_step(CarParams::from_spec(&spec), &track, 100) {
+        panic!("step {step}: {car:?}");
     }
 }
