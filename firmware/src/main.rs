@@ -74,7 +74,9 @@ fn stack_used() -> usize {
     top - p
 }
 
-fn run(backend: Backend, name: &str, weights: &mut [f32]) {
+/// Ticks through every message with `backend`; with `print`, one line of
+/// action bits per message (without, the pass measures the tick's stack).
+fn run(backend: Backend, name: &str, weights: &mut [f32], print: bool) {
     let model = match Model::load(MODEL, weights) {
         Ok(m) => m.with_backend(backend),
         Err(e) => {
@@ -87,22 +89,26 @@ fn run(backend: Backend, name: &str, weights: &mut [f32]) {
     let mut out = [0u8; 256];
     for (i, message) in MESSAGES.split(|&b| b == b'\n').enumerate() {
         let Ok(sensors) = scr::parse_sensors(message) else {
-            hprintln!("{} {} unreadable", name, i);
+            if print {
+                hprintln!("{} {} unreadable", name, i);
+            }
             continue;
         };
         let a = driver.tick(&sensors);
         let len = a.emit(&mut out).unwrap_or(0);
-        hprintln!(
-            "{} {} {:08x} {:08x} {:08x} {:08x} {} {}",
-            name,
-            i,
-            a.accel.to_bits(),
-            a.brake.to_bits(),
-            a.steer.to_bits(),
-            a.clutch.to_bits(),
-            a.gear,
-            len
-        );
+        if print {
+            hprintln!(
+                "{} {} {:08x} {:08x} {:08x} {:08x} {} {}",
+                name,
+                i,
+                a.accel.to_bits(),
+                a.brake.to_bits(),
+                a.steer.to_bits(),
+                a.clutch.to_bits(),
+                a.gear,
+                len
+            );
+        }
     }
 }
 
@@ -110,15 +116,7 @@ fn run(backend: Backend, name: &str, weights: &mut [f32]) {
 /// (`Model::load` included).
 fn tick_stack(backend: Backend, weights: &mut [f32]) -> usize {
     paint_stack();
-    if let Ok(model) = Model::load(MODEL, weights) {
-        let mut driver = Driver::new(Some(model.with_backend(backend)), DriverConfig::default());
-        let mut out = [0u8; 256];
-        for message in MESSAGES.split(|&b| b == b'\n') {
-            if let Ok(sensors) = scr::parse_sensors(message) {
-                let _ = driver.tick(&sensors).emit(&mut out);
-            }
-        }
-    }
+    run(backend, "", weights, false);
     stack_used()
 }
 
@@ -130,10 +128,10 @@ fn main() -> ! {
     let pulp_stack = tick_stack(Backend::ActiveColumns, weights);
     hprintln!("tick stack: reference {} bytes, pulp {} bytes", reference_stack, pulp_stack);
     paint_stack();
-    run(Backend::Reference, "reference", weights);
-    run(Backend::ActiveColumns, "pulp", weights);
+    run(Backend::Reference, "reference", weights, true);
+    run(Backend::ActiveColumns, "pulp", weights, true);
     #[cfg(feature = "faer")]
-    run(Backend::Faer, "faer", weights);
+    run(Backend::Faer, "faer", weights, true);
     hprintln!("stack with printing {} bytes", stack_used());
     hprintln!("model {} bytes, weights {} bytes", MODEL.len(), WEIGHTS_LEN * 4);
     debug::exit(debug::EXIT_SUCCESS);
