@@ -152,6 +152,7 @@ fn bench_model() -> (Vec<u8>, String) {
         grad_net: None,
         imitation_steps: 0,
         eval_every: 0,
+        policy_average: 0.0,
     };
     (trainer::train::model_file(&agent, &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())
 }

@@ -6,12 +6,13 @@
 //! * [`agent`]: what the algorithms share (config, networks, interface);
 //! * [`opgd`], [`ddpg`], [`td3`]: one algorithm per file, readable top to
 //!   bottom;
-//! * [`nets`], [`replay`], [`noise`]: the shared pieces;
+//! * [`nets`], [`replay`], [`noise`], [`average`]: the shared pieces;
 //! * [`train`]: the loop, metrics, checkpoints, export;
 //! * [`eval`]: driving an exported model with the runtime;
 //! * [`compare`]: algorithms x seeds on one budget, `summary.md`;
 //! * [`metrics`], [`plot`]: `metrics.csv` read back, drawn as PNGs.
 pub mod agent;
+pub mod average;
 pub mod compare;
 pub mod ddpg;
 pub mod env;

@@ -181,6 +181,10 @@ struct TrainArgs {
     /// Exploration epsilon never falls below this.
     #[arg(long, default_value_t = 0.0)]
     noise_floor: f64,
+    /// Brake pulses: chance per decision (times epsilon) that exploration
+    /// sets the brake to a random level in [0.2, 1] (0: none).
+    #[arg(long, default_value_t = 0.0, value_parser = rate)]
+    brake_chance: f64,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -205,6 +209,11 @@ struct TrainArgs {
     /// best.model, every result to evals.csv; 0 = never.
     #[arg(long, default_value_t = 5000)]
     eval_every: u64,
+    /// Export (and evaluate) a running average of the actor's weights at
+    /// this rate per update instead of the actor itself (uniform over the
+    /// first 1/rate updates); 0: the actor.
+    #[arg(long, default_value_t = 0.0, value_parser = rate)]
+    policy_average: f64,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -250,6 +259,15 @@ fn device(cpu: bool) -> Device {
     }
 }
 
+/// A rate per update: a number in [0, 1].
+fn rate(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("{v} is not in [0, 1]")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 fn train_config(a: &TrainArgs) -> TrainConfig {
     TrainConfig {
         algo: a.algo,
@@ -284,11 +302,13 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             decay: a.noise_decay,
             start: a.noise_start,
             floor: a.noise_floor,
+            brake_chance: a.brake_chance,
             ..Noise::default()
         },
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,
         eval_every: a.eval_every,
+        policy_average: a.policy_average,
     }
 }
 

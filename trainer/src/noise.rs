@@ -11,6 +11,14 @@
 //! * [`NoiseKind::Gaussian`], the policy's action plus `sigma_g N(0, 1)`
 //!   per action (Fujimoto et al., CleanRL): the policy always acts, the
 //!   noise only perturbs it.
+//!
+//! Either form can add brake pulses ([`Noise::brake_chance`]): in a fraction
+//! of the decisions the brake is set to a random level in [0.2, 1]. The idea
+//! is DDPG-Keras-Torcs's "stochastic brake": additive noise around a policy
+//! that starts with the brake off almost never brakes hard, so the critic
+//! never sees what braking before a corner is worth (measured: with Gaussian
+//! noise alone the learned policies never brake and leave opgd-speedway at
+//! the first corner after a long straight, docs/RESULTS.md).
 
 use runtime::obs::ACTION_DIM;
 use sim::rng::Rng;
@@ -47,6 +55,10 @@ pub struct Noise {
     /// Epsilon at step 0 (1 in DDPG-Keras-Torcs; lower after a warm start).
     #[serde(default = "one")]
     pub start: f64,
+    /// Chance per decision, scaled by epsilon, that the brake is replaced by
+    /// a random level in [0.2, 1] (0: never).
+    #[serde(default)]
+    pub brake_chance: f64,
 }
 
 fn one() -> f64 {
@@ -68,6 +80,7 @@ impl Default for Noise {
             decay: 1.0 / 100_000.0,
             floor: 0.0,
             start: 1.0,
+            brake_chance: 0.0,
         }
     }
 }
@@ -91,6 +104,48 @@ impl Noise {
                         NoiseKind::Gaussian => self.gaussian_sigma[i] * n,
                     };
         }
+        // No draw at all without pulses, so runs without them replay as before.
+        if self.brake_chance > 0.0 && rng.next_f64() < self.brake_chance * eps as f64 {
+            out[2] = 0.2 + 0.8 * rng.next_f64() as f32;
+        }
         runtime::obs::clip_action(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gaussian(brake_chance: f64) -> Noise {
+        Noise { kind: NoiseKind::Gaussian, brake_chance, decay: 1e-3, ..Noise::default() }
+    }
+
+    #[test]
+    fn brake_pulses_come_at_their_chance_times_epsilon() {
+        let mut rng = Rng::new(5);
+        let policy = [0.0, 1.0, 0.0];
+        let pulses = |noise: &Noise, step: u64, rng: &mut Rng| (0..20_000).filter(|_| noise.apply(policy, step, rng)[2] >= 0.2).count();
+        // Gaussian brake noise alone (sigma 0.2) passes 0.2 in 16 % of draws.
+        let alone = pulses(&gaussian(0.0), 0, &mut rng) as f64 / 20_000.0;
+        let with = pulses(&gaussian(0.5), 0, &mut rng) as f64 / 20_000.0;
+        assert!((alone - 0.159).abs() < 0.01, "{alone}");
+        assert!((with - (0.5 + 0.5 * 0.159)).abs() < 0.015, "{with}");
+        // At step 500 epsilon is 0.5: half the pulses, and no Gaussian brake
+        // above 0.2 (sigma 0.1 there: 2.3 %).
+        let late = pulses(&gaussian(0.5), 500, &mut rng) as f64 / 20_000.0;
+        assert!((late - (0.25 + 0.75 * 0.023)).abs() < 0.015, "{late}");
+    }
+
+    #[test]
+    fn without_pulses_the_random_stream_is_unchanged() {
+        let (mut a, mut b) = (Rng::new(9), Rng::new(9));
+        let noise = gaussian(0.0);
+        for step in 0..100 {
+            noise.apply([0.1, 0.5, 0.0], step, &mut a);
+            for _ in 0..ACTION_DIM {
+                b.gauss(0.0, 1.0);
+            }
+        }
+        assert_eq!(a.state(), b.state());
     }
 }

@@ -25,6 +25,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::{
     agent::{Agent, AgentConfig, Losses},
+    average::PolicyAverage,
     nets::Mlp,
     ddpg::Ddpg,
     env::{self, Env},
@@ -113,6 +114,10 @@ pub struct TrainConfig {
     /// and keep the best as `best.model`; 0 = never.
     #[serde(default)]
     pub eval_every: u64,
+    /// The exported policy is a running average of the actor's weights at
+    /// this rate per update (`average::PolicyAverage`); 0: the actor itself.
+    #[serde(default)]
+    pub policy_average: f64,
 }
 
 fn one() -> u32 {
@@ -200,10 +205,15 @@ pub struct EvalRow {
     pub flying_lap: Option<f64>,
     /// Largest |trackPos|.
     pub max_abs_track_pos: f64,
+    /// When the policy is an average: the same drive by the actor itself
+    /// (clean, flying lap), to show what the averaging changed.
+    #[serde(default)]
+    pub actor: Option<(bool, Option<f64>)>,
 }
 
-/// The columns of `evals.csv`.
-pub const EVALS_HEADER: &str = "step,ticks,laps,clean,flying_lap,max_abs_track_pos";
+/// The columns of `evals.csv` (the last two empty unless the policy is an
+/// average of the actor).
+pub const EVALS_HEADER: &str = "step,ticks,laps,clean,flying_lap,max_abs_track_pos,actor_clean,actor_flying_lap";
 
 /// Reads a run's `evals.csv` (empty when the run made no evaluation).
 pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
@@ -215,14 +225,21 @@ pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
         .map(|(n, line)| {
             let f: Vec<&str> = line.split(',').collect();
             let bad = || format!("{} line {}: {line:?}", path.display(), n + 2);
-            anyhow::ensure!(f.len() == 6, "{}: 6 fields expected", bad());
+            // Runs from before the actor columns have 6 fields.
+            anyhow::ensure!(f.len() == 6 || f.len() == 8, "{}: 8 fields expected", bad());
+            let lap = |s: &str| if s.is_empty() { Ok(None) } else { s.parse().map(Some).with_context(bad) };
+            let actor = match f.get(6) {
+                Some(c) if !c.is_empty() => Some((*c == "1", lap(f[7])?)),
+                _ => None,
+            };
             Ok(EvalRow {
                 step: f[0].parse().with_context(bad)?,
                 ticks: f[1].parse().with_context(bad)?,
                 laps: f[2].parse().with_context(bad)?,
                 clean: f[3] == "1",
-                flying_lap: if f[4].is_empty() { None } else { Some(f[4].parse().with_context(bad)?) },
+                flying_lap: lap(f[4])?,
                 max_abs_track_pos: f[5].parse().with_context(bad)?,
+                actor,
             })
         })
         .collect()
@@ -257,15 +274,18 @@ pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
     env::open(&config.env, track, config.rules())
 }
 
-/// The model file of an agent.
-pub fn model_file(agent: &dyn Agent, config: &TrainConfig, steps: u64, git: &str) -> Result<Vec<u8>> {
+/// The model file of an agent, with `policy` (the actor or its average) as
+/// its policy network.
+pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: u64, git: &str) -> Result<Vec<u8>> {
     let header = Header {
         obs_spec_version: OBS_SPEC_VERSION,
         algorithm: agent.algorithm(),
         provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git },
         refinement: Refinement { steps: 0, alpha: 0.05 },
     };
-    Ok(export::encode(&ModelFile { header, networks: agent.export() })?)
+    let mut networks = agent.export();
+    networks[0] = crate::agent::policy_network(policy);
+    Ok(export::encode(&ModelFile { header, networks })?)
 }
 
 /// `git describe` of the working tree, or `unknown`.
@@ -293,8 +313,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 const CHECKPOINT: &str = "checkpoint.ot";
 
-fn save_checkpoint(out: &Path, agent: &dyn Agent, replay: &Replay, progress: &Progress, config: &TrainConfig) -> Result<()> {
+fn save_checkpoint(out: &Path, agent: &dyn Agent, average: &PolicyAverage, replay: &Replay, progress: &Progress, config: &TrainConfig) -> Result<()> {
     let mut named = agent.named();
+    named.extend(average.named());
     named.extend(replay.named());
     let meta = serde_json::to_vec(&(progress, config))?;
     named.push(("meta.json".into(), Tensor::from_slice(&meta)));
@@ -336,6 +357,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let metrics_path = out.join("metrics.csv");
     tch::manual_seed(config.seed as i64);
     let mut agent = make_agent(config, device)?;
+    let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
     let mut replay = Replay::new(config.agent.buffer);
     let mut progress = Progress { rng: config.seed ^ 0xA11CE, episode_seed: config.seed, ..Progress::default() };
     if resume && out.join(CHECKPOINT).exists() {
@@ -344,6 +366,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             bail!("{} was written by another run (algo, track or seed differ); use a new --out", out.display());
         }
         agent.load(&named)?;
+        average.load(&named)?;
         replay = Replay::load(&named)?;
         progress = saved;
         truncate_metrics(&metrics_path, progress.metrics_rows)?;
@@ -361,8 +384,9 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             eprintln!("trainer: imitation warm start, {} steps, actor MSE {loss:.5}", config.imitation_steps);
         }
         progress.imitated = true;
+        average.restart(agent.actor());
         if config.eval_every > 0 {
-            keep_if_best(agent.as_ref(), config, &mut progress, 0, out)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, 0, out)?;
         }
     }
     let repeat = config.rules().action_repeat;
@@ -393,6 +417,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             let batch = replay.sample(config.agent.batch, &mut rng, config.agent.reward_scale, device);
             agent.actor_optimizer().lr = config.actor_lr(progress.step);
             let Losses { critic, actor, grad, orth_residual } = agent.update(&batch);
+            average.update(agent.actor());
             for (acc, v) in progress.episode_losses.iter_mut().zip([critic, actor, orth_residual, grad]) {
                 *acc += v;
             }
@@ -463,19 +488,23 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         bar.position(progress.step);
         if config.eval_every > 0 && progress.step % config.eval_every == 0 {
             let ticks = progress.ticks + env.ticks() as u64;
-            keep_if_best(agent.as_ref(), config, &mut progress, ticks, out)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, ticks, out)?;
         }
         if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
             metrics.flush()?;
             progress.rng = rng.state();
             progress.wall_s = wall_before + started.elapsed().as_secs_f64();
-            save_checkpoint(out, agent.as_ref(), &replay, &progress, config)?;
+            save_checkpoint(out, agent.as_ref(), &average, &replay, &progress, config)?;
         }
     }
     bar.finish();
     let model = out.join("policy.model");
     let git = git_revision();
-    write_atomic(&model, &model_file(agent.as_ref(), config, progress.step, &git)?)?;
+    write_atomic(&model, &model_file(agent.as_ref(), average.policy(agent.actor()), config, progress.step, &git)?)?;
+    if average.is_averaging() {
+        // The actor as it ended, for comparison with the average.
+        write_atomic(&out.join("actor.model"), &model_file(agent.as_ref(), agent.actor(), config, progress.step, &git)?)?;
+    }
     // The run is complete without its picture: a missing font only warns.
     let title = format!("{} on {}", format!("{:?}", config.algo).to_uppercase(), config.track);
     if let Err(e) = crate::plot::train_png(&crate::metrics::read(&metrics_path)?, &title, &out.join("train.png")) {
@@ -536,9 +565,19 @@ impl EpisodeTrace {
 /// Drives 2 laps with the runtime and keeps the model as `best.model` when it
 /// beats the best so far: clean laps (never off the track) first, then less
 /// time for them.
-fn keep_if_best(agent: &dyn Agent, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
-    let bytes = model_file(agent, config, progress.step, "eval")?;
-    let r = crate::eval::evaluate(&bytes, &config.track, 2, 12_000, None)?;
+fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
+    let drive = |policy: &Mlp| -> Result<(Vec<u8>, crate::eval::EvalResult)> {
+        let bytes = model_file(agent, policy, config, progress.step, "eval")?;
+        let r = crate::eval::evaluate(&bytes, &config.track, 2, 12_000, None)?;
+        Ok((bytes, r))
+    };
+    let (bytes, r) = drive(average.policy(agent.actor()))?;
+    let actor = if average.is_averaging() {
+        let (_, a) = drive(agent.actor())?;
+        Some((a.off_track_ticks == 0, a.lap_times.get(1).copied()))
+    } else {
+        None
+    };
     let clean = r.off_track_ticks == 0;
     let clean_laps = if clean { r.laps as f64 } else { 0.0 };
     let score = clean_laps * 1e6 - r.lap_times.iter().sum::<f64>();
@@ -553,11 +592,13 @@ fn keep_if_best(agent: &dyn Agent, config: &TrainConfig, progress: &mut Progress
         clean,
         flying_lap: r.lap_times.get(1).copied(),
         max_abs_track_pos: r.max_abs_track_pos,
+        actor,
     });
     let mut csv = format!("{EVALS_HEADER}\n");
     for e in &progress.evals {
         let lap = e.flying_lap.map_or(String::new(), |t| format!("{t:.3}"));
-        csv += &format!("{},{},{},{},{lap},{:.4}\n", e.step, e.ticks, e.laps, u8::from(e.clean), e.max_abs_track_pos);
+        let actor = e.actor.map_or(",".to_string(), |(clean, lap)| format!("{},{}", u8::from(clean), lap.map_or(String::new(), |t| format!("{t:.3}"))));
+        csv += &format!("{},{},{},{},{lap},{:.4},{actor}\n", e.step, e.ticks, e.laps, u8::from(e.clean), e.max_abs_track_pos);
     }
     write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
@@ -626,5 +667,7 @@ pub fn export_checkpoint(out: &Path, device: Device) -> Result<Vec<u8>> {
     let (named, progress, config) = load_checkpoint(out, device)?;
     let mut agent = make_agent(&TrainConfig { grad_net: None, ..config.clone() }, device)?;
     agent.load(&named)?;
-    model_file(agent.as_ref(), &config, progress.step, &git_revision())
+    let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
+    average.load(&named)?;
+    model_file(agent.as_ref(), average.policy(agent.actor()), &config, progress.step, &git_revision())
 }

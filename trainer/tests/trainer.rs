@@ -43,6 +43,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         grad_net: None,
         imitation_steps: 0,
         eval_every: 0,
+        policy_average: 0.0,
     }
 }
 
@@ -67,7 +68,7 @@ fn runtime_forward_equals_tch_on_recorded_observations() {
     tch::manual_seed(3);
     let agent = Opgd::new(AgentConfig::default(), Device::Cpu);
     let config = small(Algo::Opgd, 0);
-    let bytes = trainer::train::model_file(&agent, &config, 0, "test").unwrap();
+    let bytes = trainer::train::model_file(&agent, agent.actor(), &config, 0, "test").unwrap();
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
     let observations: Vec<[f32; OBS_DIM]> = tests::recorded_observations();
@@ -393,7 +394,8 @@ fn checkpoint_without_wall_time(run: &Path) -> (Vec<(String, Tensor)>, serde_jso
 #[test]
 fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
     let kills: usize = std::env::var("OPGD_KILLS").ok().and_then(|k| k.parse().ok()).unwrap_or(4);
-    let config = TrainConfig { checkpoint_every: 10, eval_every: 500, ..small(Algo::Opgd, 1500) };
+    // With the exported policy an average of the actor: its state resumes too.
+    let config = TrainConfig { checkpoint_every: 10, eval_every: 500, policy_average: 0.01, ..small(Algo::Opgd, 1500) };
     let (whole, killed) = (run_dir("kill-whole"), run_dir("kill-killed"));
     let file = run_dir("kill-config.json");
     std::fs::write(&file, serde_json::to_vec(&config).unwrap()).unwrap();
@@ -437,7 +439,10 @@ fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
     assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&killed));
     assert_events_follow_metrics(&killed);
     assert!(whole.join("evals.csv").exists(), "the run evaluated its policy");
-    for file in ["policy.model", "best.model", "evals.csv", "config.json"] {
+    let evals = trainer::train::read_evals(&whole).unwrap();
+    assert!(evals.iter().all(|e| e.actor.is_some()), "every evaluation also drove the actor itself");
+    assert_ne!(read(&whole.join("policy.model")), read(&whole.join("actor.model")), "the average is not the actor");
+    for file in ["policy.model", "actor.model", "best.model", "evals.csv", "config.json"] {
         assert_eq!(whole.join(file).exists(), killed.join(file).exists(), "{file}");
         if whole.join(file).exists() {
             assert_eq!(read(&whole.join(file)), read(&killed.join(file)), "{file}");
