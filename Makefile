@@ -15,8 +15,11 @@ export VIRTUAL_ENV := $(VENV)
 export PATH := $(VENV)/bin:$(PATH)
 export LIBTORCH_USE_PYTORCH := 1
 TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
+# Ray Tune for `trainer sweep`, into the same virtualenv.
+RAY_VERSION := 2.61.0
+RAY_STAMP := $(VENV)/.ray-$(RAY_VERSION)
 
-.PHONY: help setup torch fonts torcs test check-no-std lint fuzz bench demo
+.PHONY: help setup torch ray fonts torcs test check-no-std lint fuzz bench demo
 
 help:
 	@echo "make demo    train OPGD, export, drive 2 laps with the bot against sim serve"
@@ -34,9 +37,15 @@ $(TORCH_STAMP):
 	$(VENV)/bin/pip install -q --disable-pip-version-check torch==$(TORCH_VERSION)
 	touch $@
 
+ray: $(RAY_STAMP)
+
+$(RAY_STAMP): $(TORCH_STAMP)
+	$(VENV)/bin/pip install -q --disable-pip-version-check "ray[tune]==$(RAY_VERSION)"
+	touch $@
+
 # Toolchain pieces: the bare-metal target (the no_std proof), clippy, a C++
 # compiler for libFuzzer, cargo-fuzz, and torch for the trainer.
-setup: torch
+setup: torch ray
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
 	@rustup target list --installed | grep -qx $(NO_STD_TARGET) || rustup target add $(NO_STD_TARGET)
 	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
@@ -61,10 +70,10 @@ fonts:
 torcs:
 	torcs/build.sh
 
-# OPGD_REQUIRE_TORCS: the real-TORCS tests fail instead of skipping.
+# OPGD_REQUIRE_*: the real-TORCS, QEMU and Ray tests fail instead of skipping.
 test: setup torcs
 	$(CARGO) build -q -p bot
-	OPGD_REQUIRE_TORCS=1 OPGD_REQUIRE_QEMU=1 $(CARGO) test --workspace
+	OPGD_REQUIRE_TORCS=1 OPGD_REQUIRE_QEMU=1 OPGD_REQUIRE_RAY=1 $(CARGO) test --workspace
 	$(MAKE) --no-print-directory check-no-std lint
 	scripts/fuzz.sh 15
 

@@ -112,16 +112,22 @@ pub fn compare(base: &TrainConfig, algos: &[Algo], seeds: u64, out: &Path, resum
 /// Reads back finished runs, writes `out/summary.md`, `out/reward.png` and
 /// `out/loss.png`.
 pub fn finish(base: &TrainConfig, runs: &[(Algo, u64)], out: &Path) -> Result<Vec<RunSummary>> {
-    let mut summaries = Vec::new();
-    let mut curves = Vec::new();
-    for &(algo, seed) in runs {
-        let dir = run_dir(out, &base.track, algo, seed);
-        summaries.push(summarize(algo, seed, &dir, &base.track)?);
-        curves.push((algo, metrics::read(&dir.join("metrics.csv"))?));
-    }
-    std::fs::write(out.join("summary.md"), summary_markdown(base, &summaries))?;
-    plot::figure2(&curves, out)?;
+    let dirs: Vec<(Algo, u64, PathBuf)> = runs.iter().map(|&(algo, seed)| (algo, seed, run_dir(out, &base.track, algo, seed))).collect();
+    let curves: Vec<(Algo, PathBuf)> = dirs.iter().map(|(algo, _, dir)| (*algo, dir.clone())).collect();
+    let (summaries, md) = summarize_runs(base, &dirs, &curves, out)?;
+    std::fs::write(out.join("summary.md"), md)?;
     Ok(summaries)
+}
+
+/// What `compare` and `sweep` share: the finished runs' summaries (and
+/// their markdown tables), and Figure 2 (`out/reward.png`, `out/loss.png`)
+/// from the curves of every run, finished or stopped early.
+pub fn summarize_runs(base: &TrainConfig, finished: &[(Algo, u64, PathBuf)], curves: &[(Algo, PathBuf)], out: &Path) -> Result<(Vec<RunSummary>, String)> {
+    let summaries = finished.iter().map(|(algo, seed, dir)| summarize(*algo, *seed, dir, &base.track)).collect::<Result<Vec<_>>>()?;
+    let curves = curves.iter().map(|(algo, dir)| Ok((*algo, metrics::read(&dir.join("metrics.csv"))?))).collect::<Result<Vec<_>>>()?;
+    plot::figure2(&curves, out)?;
+    let md = summary_markdown(base, &summaries);
+    Ok((summaries, md))
 }
 
 fn algos_of(runs: &[RunSummary]) -> Vec<Algo> {

@@ -10,6 +10,7 @@
 //! * [`train`]: the loop, metrics, checkpoints, export;
 //! * [`eval`]: driving an exported model with the runtime;
 //! * [`compare`]: algorithms x seeds on one budget, `summary.md`;
+//! * [`sweep`]: the same on Ray Tune (grids, search spaces, ASHA, clusters);
 //! * [`metrics`], [`plot`]: `metrics.csv` read back, drawn as PNGs.
 pub mod agent;
 pub mod average;
@@ -24,6 +25,7 @@ pub mod opgd;
 pub mod plot;
 pub mod progress;
 pub mod replay;
+pub mod sweep;
 pub mod td3;
 pub mod tensorboard;
 pub mod train;

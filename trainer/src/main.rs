@@ -3,7 +3,7 @@
 use std::{path::PathBuf, process::ExitCode};
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{parser::ValueSource, ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use tch::Device;
 use trainer::{
     agent::AgentConfig,
@@ -41,6 +41,7 @@ enum Command {
     /// --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 --noise
     /// ornstein-uhlenbeck --brake-bias 0 (what the
     /// warm-started recipe of `make demo` uses, with --imitate 10000).
+    #[command(args_override_self = true)]
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
     Eval(EvalArgs),
@@ -60,6 +61,19 @@ enum Command {
         #[command(flatten)]
         train: TrainArgs,
     },
+    /// Train a grid of runs on Ray Tune (a local Ray by default, or a
+    /// cluster with --address); writes OUT/summary.md and Figure 2 as
+    /// `compare` does.
+    ///
+    /// One Tune trial is one `trainer train` process with the trial's
+    /// options, its run folder at OUT/sweep/TRIAL/run; every episode row of
+    /// its metrics.csv is reported to Tune as it is written. The grid is
+    /// --algos x --seeds x --tracks, or a sweep file (--file, TOML or JSON)
+    /// with [grid] (option = [values]) and [space] (option = {uniform |
+    /// loguniform | randint = [lo, hi]} or {choice = [...]}, drawn
+    /// --samples times); the other `train` options given here apply to every
+    /// trial. Ray comes from the project's .venv (`make setup`).
+    Sweep(SweepArgs),
     /// Draw PNGs from metrics.csv: DIR/train.png for a run folder; for a
     /// `compare` folder, reward.png and loss.png (the paper's Figure 2) and
     /// every run's train.png.
@@ -183,7 +197,7 @@ struct TrainArgs {
     noise_floor: f64,
     /// Brake pulses: chance per decision (times epsilon) that exploration
     /// sets the brake to a random level in [0.2, 1] (0: none).
-    #[arg(long, default_value_t = 0.0, value_parser = rate)]
+    #[arg(long, default_value_t = 0.1, value_parser = rate)]
     brake_chance: f64,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
@@ -217,6 +231,66 @@ struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct SweepArgs {
+    /// Algorithms, comma-separated (a sweep file's grid.algo wins).
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "opgd,ddpg")]
+    algos: Vec<Algo>,
+    /// Seeds per algorithm (0..K; a sweep file's grid.seed wins).
+    #[arg(long, default_value_t = 3)]
+    seeds: u64,
+    /// Tracks, comma-separated [default: --track].
+    #[arg(long, value_delimiter = ',')]
+    tracks: Vec<String>,
+    /// Sweep file (TOML, or JSON by extension): [grid] and [space] of any
+    /// `trainer train` option.
+    #[arg(long)]
+    file: Option<PathBuf>,
+    /// Samples of the grid; each draws the [space] options anew.
+    #[arg(long, default_value_t = 1)]
+    samples: usize,
+    /// Trial scheduler: fifo (every trial to the end) or asha (stops poor
+    /// trials early on --metric).
+    #[arg(long, value_enum, default_value = "fifo")]
+    scheduler: Scheduler,
+    /// The metrics.csv column ASHA compares (return, critic_loss, laps,
+    /// distance, ...).
+    #[arg(long, default_value = "return")]
+    metric: String,
+    /// Whether --metric is better high (max) or low (min).
+    #[arg(long, value_parser = ["max", "min"], default_value = "max")]
+    mode: String,
+    /// Steps before ASHA may stop a trial [default: a quarter of --steps].
+    #[arg(long)]
+    grace_steps: Option<u64>,
+    /// A Ray cluster to run on (`auto` after `ray start`, or `ray://HOST:10001`);
+    /// none: a local Ray on this machine.
+    #[arg(long)]
+    address: Option<String>,
+    /// CPUs of the local Ray [default: this machine's].
+    #[arg(long)]
+    num_cpus: Option<usize>,
+    /// CPUs per trial.
+    #[arg(long, default_value_t = 1.0)]
+    cpus_per_trial: f64,
+    /// GPUs per trial (fractions share one; the trainer uses CUDA when it
+    /// has one).
+    #[arg(long, default_value_t = 0.0)]
+    gpus_per_trial: f64,
+    /// The training options of every trial; --out is the sweep folder
+    /// (Tune's storage path; shared storage on a cluster), --resume restores
+    /// an interrupted sweep, --algo, --seed and --track are the grid's.
+    #[command(flatten)]
+    train: TrainArgs,
+}
+
+/// Trial schedulers of `sweep`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Scheduler {
+    Fifo,
+    Asha,
 }
 
 #[derive(clap::Args, Debug)]
@@ -379,8 +453,68 @@ fn end_with_parent(cmd: &mut std::process::Command) {
     }
 }
 
+/// The `train` options given on a `sweep` command line, as arguments for
+/// every trial's `trainer train` (the grid's own and the sweep's folder
+/// left out).
+fn shared_train_args(sweep: &ArgMatches) -> Vec<String> {
+    let own = ["out", "resume", "algo", "seed", "track", "quiet"];
+    let train = <TrainArgs as clap::Args>::augment_args(clap::Command::new("train"));
+    let mut args = Vec::new();
+    for arg in train.get_arguments() {
+        let id = arg.get_id().as_str();
+        if own.contains(&id) || sweep.value_source(id) != Some(ValueSource::CommandLine) {
+            continue;
+        }
+        let long = arg.get_long().expect("train options are long");
+        if arg.get_action().takes_values() {
+            let values: Vec<String> = sweep.get_raw(id).into_iter().flatten().map(|v| v.to_string_lossy().into_owned()).collect();
+            args.extend([format!("--{long}"), values.join(",")]);
+        } else {
+            args.push(format!("--{long}"));
+        }
+    }
+    args
+}
+
+fn sweep_spec(a: &SweepArgs, matches: &ArgMatches, cpu: bool) -> Result<trainer::sweep::Spec> {
+    use serde_json::Value;
+    let mut grid = std::collections::BTreeMap::new();
+    grid.insert("algo".to_string(), a.algos.iter().map(|x| Value::from(format!("{x:?}").to_lowercase())).collect());
+    grid.insert("seed".to_string(), (0..a.seeds.max(1)).map(Value::from).collect());
+    let tracks = if a.tracks.is_empty() { vec![a.train.track.clone()] } else { a.tracks.clone() };
+    grid.insert("track".to_string(), tracks.into_iter().map(Value::from).collect());
+    let mut spaces = std::collections::BTreeMap::new();
+    if let Some(file) = &a.file {
+        let f = trainer::sweep::read_sweep_file(file)?;
+        grid.extend(f.grid);
+        spaces = f.space;
+    }
+    let storage = std::path::absolute(&a.train.out).with_context(|| format!("bad --out {}", a.train.out.display()))?;
+    Ok(trainer::sweep::Spec {
+        trainer: std::env::current_exe().context("cannot find the trainer binary")?,
+        global_args: if cpu { vec!["--cpu".into()] } else { Vec::new() },
+        base_args: shared_train_args(matches),
+        grid,
+        spaces,
+        samples: a.samples.max(1),
+        scheduler: format!("{:?}", a.scheduler).to_lowercase(),
+        metric: a.metric.clone(),
+        mode: a.mode.clone(),
+        max_steps: a.train.steps,
+        grace_steps: a.grace_steps.unwrap_or(a.train.steps / 4).max(1),
+        address: a.address.clone(),
+        num_cpus: a.num_cpus.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1),
+        cpus_per_trial: a.cpus_per_trial,
+        gpus_per_trial: a.gpus_per_trial,
+        storage,
+        name: trainer::sweep::EXPERIMENT.into(),
+        resume: a.train.resume,
+    })
+}
+
 fn run() -> Result<()> {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches)?;
     trainer::keep_freed_memory();
     tch::set_num_threads(cli.threads.max(1));
     match cli.command {
@@ -396,6 +530,15 @@ fn run() -> Result<()> {
             for file in ["summary.md", "reward.png", "loss.png"] {
                 println!("written: {}", train.out.join(file).display());
             }
+            Ok(())
+        }
+        Command::Sweep(a) => {
+            let sub = matches.subcommand_matches("sweep").expect("the sweep subcommand");
+            let spec = sweep_spec(&a, sub, cli.cpu)?;
+            eprintln!("sweep: {} on Ray Tune, trials in {}/{}", spec.scheduler, spec.storage.display(), trainer::sweep::EXPERIMENT);
+            let runs = trainer::sweep::run(&spec)?;
+            println!("{} finished trials summarised", runs.len());
+            println!("written: {}", spec.storage.join("summary.md").display());
             Ok(())
         }
         Command::TrainConfig { config, out, resume } => {
