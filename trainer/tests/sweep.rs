@@ -23,6 +23,12 @@ fn ray_available() -> bool {
     ok
 }
 
+/// The right to start a sweep (one Ray at a time), or None without Ray.
+fn one_ray() -> Option<std::sync::MutexGuard<'static, ()>> {
+    let guard = ONE_RAY_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    ray_available().then_some(guard)
+}
+
 fn sweep_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("trainer-sweep-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -53,10 +59,7 @@ fn trials(out: &Path) -> Vec<trainer::sweep::Trial> {
 
 #[test]
 fn a_two_by_two_sweep_writes_the_summary_and_figure_2() {
-    let _one = ONE_RAY_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if !ray_available() {
-        return;
-    }
+    let Some(_ray) = one_ray() else { return };
     let out = sweep_dir("grid");
     let started = Instant::now();
     assert!(sweep(&out, 200, &["--algos", "opgd,ddpg", "--seeds", "2"]).status().unwrap().success());
@@ -80,10 +83,7 @@ fn a_two_by_two_sweep_writes_the_summary_and_figure_2() {
 
 #[test]
 fn asha_stops_poor_trials_early() {
-    let _one = ONE_RAY_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if !ray_available() {
-        return;
-    }
+    let Some(_ray) = one_ray() else { return };
     let out = sweep_dir("asha");
     std::fs::create_dir_all(&out).unwrap();
     // Half the trials start with the brake held (brake bias +5): they barely
@@ -107,10 +107,7 @@ fn asha_stops_poor_trials_early() {
 
 #[test]
 fn a_sweep_killed_mid_run_and_restored_completes_every_trial_once() {
-    let _one = ONE_RAY_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    if !ray_available() {
-        return;
-    }
+    let Some(_ray) = one_ray() else { return };
     let out = sweep_dir("restore");
     let steps = 1500;
     let args = ["--algos", "ddpg", "--seeds", "3", "--checkpoint-every", "100"];
