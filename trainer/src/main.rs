@@ -35,11 +35,11 @@ enum Command {
     /// The defaults are the from-scratch recipe measured in docs/RESULTS.md:
     /// a decision every 4 ticks, a crash penalty of 1000, stalls after 250
     /// slow ticks, episodes ending at |trackPos| 0.9, two critics (clipped
-    /// double Q), tau 0.005, Gaussian noise, the brake released at the
-    /// start, the actor's learning rate falling to a tenth. DDPG-Keras-Torcs's
+    /// double Q), tau 0.005, Gaussian noise with brake pulses, the brake
+    /// released at the start, the actor's learning rate falling to a tenth. DDPG-Keras-Torcs's
     /// original form: --action-repeat 1 --crash-penalty 0 --stall-ticks 0
     /// --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 --noise
-    /// ornstein-uhlenbeck --brake-bias 0 (what the
+    /// ornstein-uhlenbeck --brake-bias 0 --brake-chance 0 (what the
     /// warm-started recipe of `make demo` uses, with --imitate 10000).
     #[command(args_override_self = true)]
     Train(TrainArgs),
