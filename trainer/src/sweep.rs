@@ -181,7 +181,6 @@ pub fn finish(storage: &Path) -> Result<Vec<RunSummary>> {
     let all = trials(storage)?;
     ensure!(!all.is_empty(), "{}: the sweep has no trial run folders", storage.display());
     let mut tracks: Vec<String> = all.iter().map(|t| t.config.track.clone()).collect();
-    tracks.dedup();
     tracks.sort();
     tracks.dedup();
     let mut summaries = Vec::new();
