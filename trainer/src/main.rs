@@ -196,9 +196,13 @@ struct TrainArgs {
     #[arg(long, default_value_t = 0.0)]
     noise_floor: f64,
     /// Brake pulses: chance per decision (times epsilon) that exploration
-    /// sets the brake to a random level in [0.2, 1] (0: none).
+    /// starts one, the brake at a random level in [0.2, 1] and the throttle
+    /// lifted (0: none).
     #[arg(long, default_value_t = 0.1, value_parser = rate)]
     brake_chance: f64,
+    /// A brake pulse holds for a random 1..=N decisions.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    brake_hold: u32,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -377,6 +381,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             start: a.noise_start,
             floor: a.noise_floor,
             brake_chance: a.brake_chance,
+            brake_hold: a.brake_hold,
             ..Noise::default()
         },
         grad_net: a.grad_net.clone(),

@@ -29,7 +29,7 @@ use crate::{
     nets::Mlp,
     ddpg::Ddpg,
     env::{self, Env},
-    noise::Noise,
+    noise::{BrakePulse, Noise},
     opgd::Opgd,
     metrics::Episode,
     progress::Reporter,
@@ -187,6 +187,9 @@ struct Progress {
     /// Every evaluation so far (written out as `evals.csv`).
     #[serde(default)]
     evals: Vec<EvalRow>,
+    /// The exploration's brake pulse in progress.
+    #[serde(default)]
+    brake_pulse: BrakePulse,
 }
 
 /// One evaluation of the policy during training: 2 laps driven by the
@@ -406,7 +409,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let wall_before = progress.wall_s;
     let mut metrics = fs::OpenOptions::new().append(true).open(&metrics_path)?;
     while progress.step < config.steps {
-        let a = config.noise.apply(agent.act(&obs, device), progress.step, &mut rng);
+        let a = config.noise.apply(agent.act(&obs, device), progress.step, &mut rng, &mut progress.brake_pulse);
         let step = env.step_for(a, repeat)?;
         replay.push(&obs, &a, step.reward, &step.obs, step.terminated);
         trace.push(&obs, &a, step.reward);
@@ -482,6 +485,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             progress.episode_return = 0.0;
             progress.episode_losses = [0.0; 4];
             progress.episode_updates = 0;
+            progress.brake_pulse = BrakePulse::default();
             trace = EpisodeTrace::default();
             obs = env.reset(progress.episode_seed)?;
         }
@@ -622,13 +626,15 @@ fn imitate(
     let mut obs = env.reset(config.seed ^ 0xB0B)?;
     let repeat = config.rules().action_repeat;
     let mut bar = Reporter::new("imitation steps", config.imitation_steps, 0, quiet);
+    let noise = Noise { start: 1.0, ..config.noise };
+    let mut pulse = BrakePulse::default();
     for k in 0..config.imitation_steps {
         bar.position(k);
         let clean = runtime::obs::clip_action(teacher.built_in(&env.sensors()));
         // Half the time drive clean, half with noise: both kinds of state.
         // (Full-strength noise, whatever the run's epsilon: narrow data makes
         // a policy that cannot recover from its own small errors.)
-        let noisy = if (k / 500) % 2 == 0 { clean } else { Noise { start: 1.0, ..config.noise }.apply(clean, 0, rng) };
+        let noisy = if (k / 500) % 2 == 0 { clean } else { noise.apply(clean, 0, rng, &mut pulse) };
         let step = env.step_for(noisy, repeat)?;
         replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
         states.extend_from_slice(&obs);
