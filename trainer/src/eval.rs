@@ -25,6 +25,9 @@ pub struct EvalResult {
     pub off_track_ticks: u64,
     /// Largest |trackPos|.
     pub max_abs_track_pos: f64,
+    /// Distance raced (m) when the car first left the track, if it did:
+    /// where a policy fails.
+    pub first_off_m: Option<f64>,
     /// Ticks driven.
     pub ticks: u64,
 }
@@ -42,12 +45,13 @@ pub fn evaluate(model_bytes: &[u8], track: &str, laps: u32, max_ticks: u64, refi
     let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
     let mut session = Session::new(SessionConfig::new(t));
     let mut s = session.reset(0);
-    let (mut off, mut worst, mut ticks) = (0u64, 0.0f64, 0u64);
+    let (mut off, mut worst, mut ticks, mut first_off_m) = (0u64, 0.0f64, 0u64, None);
     while session.laps(0) < laps && ticks < max_ticks {
         s = session.step(&driver.tick(&s));
         ticks += 1;
         if s.track_pos.abs() > 1.0 {
             off += 1;
+            first_off_m = first_off_m.or(Some(s.dist_raced as f64));
         }
         worst = worst.max(s.track_pos.abs() as f64);
     }
@@ -60,6 +64,7 @@ pub fn evaluate(model_bytes: &[u8], track: &str, laps: u32, max_ticks: u64, refi
         damage: r.damage,
         off_track_ticks: off,
         max_abs_track_pos: worst,
+        first_off_m,
         ticks,
     })
 }

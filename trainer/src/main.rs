@@ -582,12 +582,13 @@ fn run() -> Result<()> {
                     .collect();
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
-                println!("{:<16} {:>3} {:>5} {:>9} {:>7} {:>9}  lap times", "track", "K", "laps", "best lap", "damage", "off-track");
+                println!("{:<16} {:>3} {:>5} {:>9} {:>7} {:>9} {:>8}  lap times", "track", "K", "laps", "best lap", "damage", "off-track", "off at");
                 for (k, r) in &results {
                     let laps: Vec<String> = r.lap_times.iter().map(|t| format!("{t:.3}")).collect();
                     let k = k.map_or("file".into(), |k| k.to_string());
                     let best = r.best_lap.map_or("-".into(), |b| format!("{b:.3}"));
-                    println!("{:<16} {:>3} {:>5} {:>9} {:>7.0} {:>9}  {}", r.track, k, r.laps, best, r.damage, r.off_track_ticks, laps.join(" "));
+                    let off_at = r.first_off_m.map_or("-".into(), |m| format!("{m:.0} m"));
+                    println!("{:<16} {:>3} {:>5} {:>9} {:>7.0} {:>9} {:>8}  {}", r.track, k, r.laps, best, r.damage, r.off_track_ticks, off_at, laps.join(" "));
                 }
             }
             Ok(())

@@ -208,15 +208,18 @@ pub struct EvalRow {
     pub flying_lap: Option<f64>,
     /// Largest |trackPos|.
     pub max_abs_track_pos: f64,
+    /// Distance raced (m) where the car first left the track.
+    #[serde(default)]
+    pub first_off_m: Option<f64>,
     /// When the policy is an average: the same drive by the actor itself
     /// (clean, flying lap), to show what the averaging changed.
     #[serde(default)]
     pub actor: Option<(bool, Option<f64>)>,
 }
 
-/// The columns of `evals.csv` (the last two empty unless the policy is an
-/// average of the actor).
-pub const EVALS_HEADER: &str = "step,ticks,laps,clean,flying_lap,max_abs_track_pos,actor_clean,actor_flying_lap";
+/// The columns of `evals.csv` (`actor_*` empty unless the policy is an
+/// average of the actor; `off_at_m` empty for a clean drive).
+pub const EVALS_HEADER: &str = "step,ticks,laps,clean,flying_lap,max_abs_track_pos,actor_clean,actor_flying_lap,off_at_m";
 
 /// Reads a run's `evals.csv` (empty when the run made no evaluation).
 pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
@@ -228,8 +231,8 @@ pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
         .map(|(n, line)| {
             let f: Vec<&str> = line.split(',').collect();
             let bad = || format!("{} line {}: {line:?}", path.display(), n + 2);
-            // Runs from before the actor columns have 6 fields.
-            anyhow::ensure!(f.len() == 6 || f.len() == 8, "{}: 8 fields expected", bad());
+            // Runs from before the actor columns have 6 fields, before off_at_m 8.
+            anyhow::ensure!(matches!(f.len(), 6 | 8 | 9), "{}: 9 fields expected", bad());
             let lap = |s: &str| if s.is_empty() { Ok(None) } else { s.parse().map(Some).with_context(bad) };
             let actor = match f.get(6) {
                 Some(c) if !c.is_empty() => Some((*c == "1", lap(f[7])?)),
@@ -242,6 +245,7 @@ pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
                 clean: f[3] == "1",
                 flying_lap: lap(f[4])?,
                 max_abs_track_pos: f[5].parse().with_context(bad)?,
+                first_off_m: f.get(8).map_or(Ok(None), |m| lap(m))?,
                 actor,
             })
         })
@@ -596,13 +600,15 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
         clean,
         flying_lap: r.lap_times.get(1).copied(),
         max_abs_track_pos: r.max_abs_track_pos,
+        first_off_m: r.first_off_m,
         actor,
     });
     let mut csv = format!("{EVALS_HEADER}\n");
     for e in &progress.evals {
         let lap = e.flying_lap.map_or(String::new(), |t| format!("{t:.3}"));
         let actor = e.actor.map_or(",".to_string(), |(clean, lap)| format!("{},{}", u8::from(clean), lap.map_or(String::new(), |t| format!("{t:.3}"))));
-        csv += &format!("{},{},{},{},{lap},{:.4},{actor}\n", e.step, e.ticks, e.laps, u8::from(e.clean), e.max_abs_track_pos);
+        let off = e.first_off_m.map_or(String::new(), |m| format!("{m:.0}"));
+        csv += &format!("{},{},{},{},{lap},{:.4},{actor},{off}\n", e.step, e.ticks, e.laps, u8::from(e.clean), e.max_abs_track_pos);
     }
     write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
