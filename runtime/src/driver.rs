@@ -80,6 +80,9 @@ pub struct Driver<'m> {
     config: DriverConfig,
     scratch: Scratch,
     gear: i32,
+    /// The next gear choice starts from the car's gear (a driver taking
+    /// over a moving car) rather than first.
+    adopt_gear: bool,
     since_shift: u32,
     slow_ticks: u32,
     recovery_ticks: u32,
@@ -94,6 +97,7 @@ impl<'m> Driver<'m> {
             config,
             scratch: Scratch::default(),
             gear: 1,
+            adopt_gear: true,
             // No shift yet: the first one may come at once.
             since_shift: u32::MAX,
             slow_ticks: 0,
@@ -105,6 +109,7 @@ impl<'m> Driver<'m> {
     /// Forgets per-race state (after `***restart***`).
     pub fn reset(&mut self) {
         self.gear = 1;
+        self.adopt_gear = true;
         self.since_shift = u32::MAX;
         self.slow_ticks = 0;
         self.recovery_ticks = 0;
@@ -240,6 +245,9 @@ impl<'m> Driver<'m> {
     /// engine revs freely there and its rpm says nothing about the gear.
     fn shift(&mut self, s: &Sensors) -> i32 {
         let c = &self.config;
+        if core::mem::take(&mut self.adopt_gear) && s.gear >= 1 {
+            self.gear = s.gear;
+        }
         let mut gear = self.gear.clamp(1, c.top_gear);
         self.since_shift = self.since_shift.saturating_add(1);
         if s.cur_lap_time < 0.0 && s.dist_raced <= 0.0 {

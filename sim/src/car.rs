@@ -530,6 +530,28 @@ impl Car {
         }
     }
 
+    /// A car at `at` on the track, heading along it and rolling at `speed`
+    /// m/s: wheels turning with the road, in the lowest gear that keeps the
+    /// engine under 80 % of its limiter (the gear a sequential driver would
+    /// have reached).
+    pub fn rolling(params: CarParams, track: &Track, at: TrackPos, speed: f64) -> Car {
+        let segment = &track.segments[at.segment];
+        let (pos, yaw) = (segment.world(at.along, at.to_middle), segment.heading_at(at.along));
+        let mut car = Car::new(params, track, pos, yaw);
+        car.track_pos = track.locate(pos, at.segment);
+        let speed = speed.max(0.0);
+        let p = &car.params;
+        car.vel = [speed * yaw.cos(), speed * yaw.sin()];
+        car.spin = [speed / p.tyre_radius[0], speed / p.tyre_radius[0], speed / p.tyre_radius[1], speed / p.tyre_radius[1]];
+        let [tickover, limiter, _] = p.revs;
+        let engine_at = |gear: usize| car.spin[RL] * p.gear_ratios[gear] * p.final_ratio;
+        let top = (1..p.gear_ratios.len()).take_while(|&g| p.gear_ratios[g] > 0.0).last().unwrap_or(1);
+        let gear = (1..=top).find(|&g| engine_at(g) < 0.8 * limiter).unwrap_or(top);
+        car.engine = engine_at(gear).clamp(tickover, limiter);
+        car.gear = gear as i32;
+        car
+    }
+
     /// Velocity in the car frame (x forward, y left), m/s.
     pub fn local_velocity(&self) -> [f64; 2] {
         let (c, s) = (self.yaw.cos(), self.yaw.sin());

@@ -146,6 +146,22 @@ impl Session {
         self.sensors(0)
     }
 
+    /// Like [`Session::reset`], but car 0 starts `dist` metres along the
+    /// track, `to_middle` metres left of its middle, heading along it at
+    /// `speed` m/s (the training's exploring starts), with the race already
+    /// under way (no prestart: the car would wait in first). Its first
+    /// crossing of the line completes no lap: laps count from there on.
+    pub fn reset_rolling(&mut self, seed: u64, dist: f64, to_middle: f64, speed: f64) -> Sensors {
+        self.reset(seed);
+        let track = self.config.track.clone();
+        self.cars[0] = Car::rolling(self.config.car.clone(), &track, track.pos_at(dist, to_middle), speed);
+        let race = &mut self.race[0];
+        race.started_behind = true;
+        race.last_dist = track.dist(&self.cars[0].track_pos);
+        self.ticks = PRESTART_TICKS as u64;
+        self.sensors(0)
+    }
+
     /// Race clock of the current tick, s (negative before the start).
     pub fn clock(&self) -> f64 {
         if self.ticks < PRESTART_TICKS as u64 {

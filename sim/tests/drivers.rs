@@ -101,3 +101,41 @@ fn car1_trb1_from_torcs_data_equals_the_built_in_values() {
     assert_eq!(a.gear_ratios, b.gear_ratios);
     assert_eq!(a.torque_curve.len(), b.torque_curve.len());
 }
+
+/// The trainer's exploring starts: a car put down mid-track at speed rolls
+/// on in a gear that fits that speed, the built-in controller takes it over
+/// without a lurch, and its first crossing of the line is no lap.
+#[test]
+fn a_rolling_start_drives_on_from_where_it_was_put() {
+    let track = Arc::new(Track::load("opgd-speedway").unwrap());
+    let mut session = Session::new(SessionConfig::new(track.clone()));
+    let mut driver = Driver::new(None, DriverConfig { angles: sim::session::SCR_FAN, ..DriverConfig::default() });
+    let start = 1500.0;
+    let mut s = session.reset_rolling(3, start, 1.0, 30.0);
+    assert!(s.cur_lap_time >= 0.0, "the race is under way: {}", s.cur_lap_time);
+    assert!((s.speed_x - 108.0).abs() < 1.0, "30 m/s = 108 km/h: {}", s.speed_x);
+    assert!((s.dist_from_start as f64 - start).abs() < 1.0, "{}", s.dist_from_start);
+    assert!(s.gear >= 3 && (5000.0..9000.0).contains(&s.rpm), "gear {} at {} rpm", s.gear, s.rpm);
+    let gear = s.gear;
+    let mut slowest = f32::MAX;
+    let mut worst: f32 = 0.0;
+    for tick in 0..20_000 {
+        s = session.step(&driver.tick(&s));
+        if tick < 25 {
+            // No shift down to first: the driver starts from the car's gear.
+            assert!(s.gear >= gear - 1, "tick {tick}: gear {}", s.gear);
+            slowest = slowest.min(s.speed_x);
+        }
+        worst = worst.max(s.track_pos.abs());
+        if session.laps(0) >= 1 {
+            break;
+        }
+    }
+    assert!(slowest > 90.0, "no lurch after the take-over: {slowest} km/h");
+    assert!(worst <= 1.0, "left the track: {worst}");
+    // One lap counted means the line was crossed twice: the first crossing
+    // ended a partial lap and counts for nothing.
+    let r = &session.results()[0];
+    assert_eq!(r.laps, 1);
+    assert!(r.dist_raced > track.length, "{} m raced for one lap", r.dist_raced);
+}

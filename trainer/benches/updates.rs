@@ -153,6 +153,7 @@ fn bench_model() -> (Vec<u8>, String) {
         imitation_steps: 0,
         eval_every: 0,
         policy_average: 0.0,
+        random_starts: 0.0,
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())
 }

@@ -77,7 +77,18 @@ pub struct Rules {
     /// trains and the noise-free driving that is judged at |trackPos| <= 1.
     #[serde(default = "track_edge")]
     pub edge: f32,
+    /// Exploring starts (embedded simulator only): this fraction of the
+    /// episodes starts at a random point of the track, at a random speed
+    /// (see [`START_SPEED_MAX`]), instead of on the grid; the rest, and every
+    /// evaluation, start on the grid. A policy that only ever starts on the
+    /// grid meets a corner at speed only after it has learnt the corners
+    /// before it.
+    #[serde(default)]
+    pub random_starts: f64,
 }
+
+/// Exploring starts: speed drawn uniformly up to this, m/s (200 km/h).
+pub const START_SPEED_MAX: f64 = 200.0 / 3.6;
 
 fn track_edge() -> f32 {
     1.0
@@ -86,7 +97,8 @@ fn track_edge() -> f32 {
 impl Rules {
     /// The design's starting point (DDPG-Keras-Torcs): a decision every
     /// tick, no penalty.
-    pub const DDPG_KERAS_TORCS: Rules = Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0, edge: 1.0 };
+    pub const DDPG_KERAS_TORCS: Rules =
+        Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0, edge: 1.0, random_starts: 0.0 };
 }
 
 /// An environment: the trainer sees only this.
@@ -190,7 +202,19 @@ fn driver() -> Driver<'static> {
 
 impl Env for SimEnv {
     fn reset(&mut self, seed: u64) -> Result<Obs> {
-        let mut s = self.session.reset(seed);
+        // The start follows from the episode's seed alone, so a resumed run
+        // starts its episode where the interrupted one did.
+        let mut draw = sim::rng::Rng::new(seed ^ 0x57A2_75EE_D000_0001);
+        let mut s = if draw.next_f64() < self.episode.rules.random_starts {
+            let track = self.session.track();
+            let dist = draw.next_f64() * track.length;
+            let half_width = track.segments[track.segment_at(dist)].width / 2.0;
+            // Within the middle half of the track, heading along it.
+            let to_middle = (2.0 * draw.next_f64() - 1.0) * half_width / 2.0;
+            self.session.reset_rolling(seed, dist, to_middle, draw.next_f64() * START_SPEED_MAX)
+        } else {
+            self.session.reset(seed)
+        };
         self.driver.reset();
         // Wait out the prestart on the brakes: nothing to learn there.
         while s.cur_lap_time < 0.0 {
@@ -235,6 +259,9 @@ pub struct ScrEnv {
 impl ScrEnv {
     /// Opens a socket to `host:port` (nothing is sent until `reset`).
     pub fn connect(server: &str, rules: Rules) -> Result<ScrEnv> {
+        if rules.random_starts > 0.0 {
+            bail!("random starts need the embedded simulator (--env sim): an SCR server always starts on the grid");
+        }
         let addr = std::net::ToSocketAddrs::to_socket_addrs(server)
             .with_context(|| format!("cannot resolve SCR server `{server}`"))?
             .next()

@@ -203,6 +203,11 @@ struct TrainArgs {
     /// A brake pulse holds for a random 1..=N decisions.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     brake_hold: u32,
+    /// Exploring starts: this fraction of the training episodes starts at a
+    /// random point of the track at a random speed (0-200 km/h) instead of
+    /// on the grid (simulator only; evaluations start on the grid).
+    #[arg(long, default_value_t = 0.0, value_parser = rate)]
+    random_starts: f64,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -388,6 +393,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         imitation_steps: a.imitate,
         eval_every: a.eval_every,
         policy_average: a.policy_average,
+        random_starts: a.random_starts,
     }
 }
 

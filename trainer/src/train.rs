@@ -118,6 +118,10 @@ pub struct TrainConfig {
     /// this rate per update (`average::PolicyAverage`); 0: the actor itself.
     #[serde(default)]
     pub policy_average: f64,
+    /// Fraction of the training episodes with an exploring start
+    /// (`env::Rules::random_starts`).
+    #[serde(default)]
+    pub random_starts: f64,
 }
 
 fn one() -> u32 {
@@ -141,6 +145,7 @@ impl TrainConfig {
             crash_penalty: self.crash_penalty,
             stall_ticks: self.stall_ticks,
             edge: self.edge,
+            random_starts: self.random_starts,
         }
     }
 

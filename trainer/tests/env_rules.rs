@@ -88,3 +88,37 @@ fn a_car_on_the_brakes_stalls_after_the_rule_s_ticks() {
     assert_eq!(ticks_to_stall(0), Some(101), "DDPG-Keras-Torcs: slow at any tick after the first 100");
     assert_eq!(ticks_to_stall(250), Some(250), "250 consecutive slow ticks");
 }
+
+#[test]
+fn exploring_starts_put_the_car_anywhere_at_speed_by_the_seed_alone() {
+    let starts = |fraction: f64| -> Vec<(f32, f32)> {
+        let mut env = env(Rules { random_starts: fraction, ..Rules::DDPG_KERAS_TORCS });
+        (0..40)
+            .map(|seed| {
+                env.reset(seed).unwrap();
+                let s = env.sensors();
+                (s.dist_from_start, s.speed_x)
+            })
+            .collect()
+    };
+    let grid = starts(0.0);
+    assert!(grid.iter().all(|&(_, v)| v.abs() < 1.0), "on the grid, standing: {grid:?}");
+    let half = starts(0.5);
+    let rolling = half.iter().filter(|&&(_, v)| v > 1.0).count();
+    assert!((10..=30).contains(&rolling), "about half the episodes start rolling: {rolling} of 40");
+    let all = starts(1.0);
+    let length = sim::Track::load("opgd-oval").unwrap().length as f32;
+    let (min, max) = all.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &(d, _)| (lo.min(d), hi.max(d)));
+    assert!(min < 0.2 * length && max > 0.8 * length, "spread over the lap: {min}..{max} of {length} m");
+    assert!(all.iter().all(|&(_, v)| (0.0..=201.0).contains(&v)), "{all:?}");
+    assert!(all.iter().any(|&(_, v)| v > 150.0), "{all:?}");
+    // The same seed, the same start (so resuming a run replays it exactly).
+    assert_eq!(all, starts(1.0));
+}
+
+#[test]
+fn exploring_starts_are_refused_on_an_scr_server() {
+    let rules = Rules { random_starts: 0.5, ..Rules::DDPG_KERAS_TORCS };
+    let err = trainer::env::ScrEnv::connect("127.0.0.1:9", rules).err().expect("refused");
+    assert!(err.to_string().contains("embedded simulator"), "{err}");
+}

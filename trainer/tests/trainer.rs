@@ -44,6 +44,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         imitation_steps: 0,
         eval_every: 0,
         policy_average: 0.0,
+        random_starts: 0.0,
     }
 }
 
