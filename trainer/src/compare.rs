@@ -214,6 +214,28 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
         let bests = |rs: &[&RunSummary]| clean_flying_laps(rs.iter().filter_map(|r| r.best_eval.as_ref()));
         let _ = writeln!(md, "| flying lap of the evaluation-best policy, s | {} |", diff(&bests(&opgd), &bests(&ddpg), 3));
     }
+    let _ = writeln!(md, "\nEach run (final policy with K = 0; where it first left the track, as distance raced):\n");
+    let _ = writeln!(md, "| algorithm | seed | final return | stable | final policy | its flying lap | left the track at | eval-best policy |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    for r in runs {
+        let verdict = |e: Option<&EvalResult>| match e {
+            Some(e) if e.laps >= 2 && e.off_track_ticks == 0 => "clean".to_string(),
+            Some(e) => format!("off, {} lap{}", e.laps, if e.laps == 1 { "" } else { "s" }),
+            None => "-".into(),
+        };
+        let flying = r.final_eval().and_then(|e| e.lap_times.get(1)).map_or("-".into(), |t| format!("{t:.3} s"));
+        let off_at = r.final_eval().and_then(|e| e.first_off_m).map_or("-".into(), |m| format!("{m:.0} m"));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.0} | {} | {} | {flying} | {off_at} | {} |",
+            format!("{:?}", r.algo).to_uppercase(),
+            r.seed,
+            r.final_return,
+            if r.stable() { "yes" } else { "no" },
+            verdict(r.final_eval()),
+            verdict(r.best_eval.as_ref()),
+        );
+    }
     let _ = writeln!(md, "\nFinal policies by refinement steps K through f_grad (OPGD only has f_grad):\n");
     let _ = writeln!(md, "| algorithm | K | clean 2-lap runs | mean flying lap of those | best lap | mean off-track ticks |");
     let _ = writeln!(md, "|---|---|---|---|---|---|");

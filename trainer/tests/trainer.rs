@@ -319,6 +319,9 @@ fn compare_in_two_processes_summarises_every_run() {
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("| OPGD | 2 |") && summary.contains("| DDPG | 2 |"), "{summary}");
     assert!(summary.contains("| final return |"), "the OPGD - DDPG difference: {summary}");
+    for row in ["| OPGD | 0 |", "| OPGD | 1 |", "| DDPG | 0 |", "| DDPG | 1 |"] {
+        assert!(summary.lines().any(|l| l.starts_with(row)), "a row for each run ({row}): {summary}");
+    }
     // The same figures and summary again from the folder alone.
     std::fs::remove_file(out.join("summary.md")).unwrap();
     trainer::compare::replot(&out).unwrap();
