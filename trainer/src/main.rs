@@ -36,11 +36,13 @@ enum Command {
     /// a decision every 4 ticks, a crash penalty of 1000, stalls after 250
     /// slow ticks, episodes ending at |trackPos| 0.9, two critics (clipped
     /// double Q), tau 0.005, Gaussian noise with brake pulses, the brake
-    /// released at the start, the actor's learning rate falling to a tenth. DDPG-Keras-Torcs's
-    /// original form: --action-repeat 1 --crash-penalty 0 --stall-ticks 0
-    /// --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 --noise
-    /// ornstein-uhlenbeck --brake-bias 0 --brake-chance 0 (what the
-    /// warm-started recipe of `make demo` uses, with --imitate 10000).
+    /// released at the start, the actor's learning rate falling to a tenth,
+    /// half the episodes starting anywhere on the track at speed (exploring
+    /// starts). DDPG-Keras-Torcs's original form: --action-repeat 1
+    /// --crash-penalty 0 --stall-ticks 0 --edge 1 --actor-lr-end 1
+    /// --critics 1 --tau 0.001 --noise ornstein-uhlenbeck --brake-bias 0
+    /// --brake-chance 0 --random-starts 0 (what the warm-started recipe of
+    /// `make demo` uses, with --imitate 10000).
     #[command(args_override_self = true)]
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
@@ -205,9 +207,10 @@ struct TrainArgs {
     brake_hold: u32,
     /// Exploring starts: this fraction of the training episodes starts at a
     /// random point of the track at a random speed (0-200 km/h) instead of
-    /// on the grid (simulator only; evaluations start on the grid).
-    #[arg(long, default_value_t = 0.0, value_parser = rate)]
-    random_starts: f64,
+    /// on the grid; evaluations always start on the grid [default: 0.5 on
+    /// the simulator; an SCR server always starts on the grid: 0].
+    #[arg(long, value_parser = rate)]
+    random_starts: Option<f64>,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -393,7 +396,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         imitation_steps: a.imitate,
         eval_every: a.eval_every,
         policy_average: a.policy_average,
-        random_starts: a.random_starts,
+        random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
     }
 }
 
