@@ -36,7 +36,10 @@ pub struct RunSummary {
     /// The final policy driven by the runtime for 2 laps without noise, per
     /// refinement step count K (0, and 1 and 3 with OPGD's f_grad).
     pub eval: Vec<(u32, EvalResult)>,
-    /// The evaluation-best policy (`best.model`) driven the same way, K = 0.
+    /// The K the model file asks for: the final policy as exported.
+    pub file_refine_steps: u32,
+    /// The evaluation-best policy (`best.model`) driven the same way, with
+    /// its file's K.
     pub best_eval: Option<EvalResult>,
 }
 
@@ -47,9 +50,9 @@ impl RunSummary {
         self.best_return > 0.0 && self.final_return >= 0.8 * self.best_return
     }
 
-    /// The final policy's result with K = 0.
+    /// The final policy's result as exported (with the file's K).
     pub fn final_eval(&self) -> Option<&EvalResult> {
-        self.eval.iter().find(|e| e.0 == 0).map(|e| &e.1)
+        self.eval.iter().find(|e| e.0 == self.file_refine_steps).map(|e| &e.1)
     }
 }
 
@@ -62,10 +65,15 @@ pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSu
     let episodes = metrics::read(&dir.join("metrics.csv"))?;
     let evals = crate::train::read_evals(dir)?;
     let model = std::fs::read(dir.join("policy.model"))?;
-    let ks: &[u32] = if algo == Algo::Opgd { &REFINE_STEPS } else { &REFINE_STEPS[..1] };
+    let mut weights = vec![0.0; export::weights_needed(&model)?];
+    let file_refine_steps = export::load(&model, &mut weights)?.header.refinement.steps;
+    let mut ks: Vec<u32> = if algo == Algo::Opgd { REFINE_STEPS.to_vec() } else { vec![0] };
+    if !ks.contains(&file_refine_steps) {
+        ks.push(file_refine_steps);
+    }
     let eval = ks.iter().map(|&k| Ok((k, evaluate(&model, track, 2, 12_000, Some(k))?))).collect::<Result<Vec<_>>>()?;
     let best_eval = match std::fs::read(dir.join("best.model")) {
-        Ok(bytes) => Some(evaluate(&bytes, track, 2, 12_000, Some(0))?),
+        Ok(bytes) => Some(evaluate(&bytes, track, 2, 12_000, None)?),
         Err(_) => None,
     };
     let last_ticks = episodes.last().map_or(0, |e| e.ticks);
@@ -81,6 +89,7 @@ pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSu
         first_clean_eval: evals.iter().find(|e| e.clean && e.laps >= 2).map(|e| e.ticks),
         wall_s: episodes.last().map_or(0.0, |e| e.wall_s),
         eval,
+        file_refine_steps,
         best_eval,
     })
 }
@@ -214,7 +223,7 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
         let bests = |rs: &[&RunSummary]| clean_flying_laps(rs.iter().filter_map(|r| r.best_eval.as_ref()));
         let _ = writeln!(md, "| flying lap of the evaluation-best policy, s | {} |", diff(&bests(&opgd), &bests(&ddpg), 3));
     }
-    let _ = writeln!(md, "\nEach run (final policy with K = 0; where it first left the track, as distance raced):\n");
+    let _ = writeln!(md, "\nEach run (final policy as exported, with its file's K; where it first left the track, as distance raced):\n");
     let _ = writeln!(md, "| algorithm | seed | final return | stable | final policy | its flying lap | left the track at | eval-best policy |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     for r in runs {

@@ -211,6 +211,12 @@ struct TrainArgs {
     /// the simulator; an SCR server always starts on the grid: 0].
     #[arg(long, value_parser = rate)]
     random_starts: Option<f64>,
+    /// OPGD: action refinement steps K through f_grad written into the
+    /// model file (the runtime refines each action K times; evaluations
+    /// drive with it). Measured from scratch: K = 1 drove clean final
+    /// policies in 3 of 5 seeds, K = 0 in 1 (docs/RESULTS.md).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(0..=export::MAX_REFINE_STEPS as i64))]
+    refine_steps: u32,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -397,6 +403,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         eval_every: a.eval_every,
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
+        refine_steps: a.refine_steps,
     }
 }
 

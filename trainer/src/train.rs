@@ -122,6 +122,11 @@ pub struct TrainConfig {
     /// (`env::Rules::random_starts`).
     #[serde(default)]
     pub random_starts: f64,
+    /// OPGD: action refinement steps K through f_grad that the exported
+    /// model file asks the runtime for (the paper's Figure 3; evaluations
+    /// during training drive with it too). Ignored without f_grad.
+    #[serde(default)]
+    pub refine_steps: u32,
 }
 
 fn one() -> u32 {
@@ -293,7 +298,7 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
         obs_spec_version: OBS_SPEC_VERSION,
         algorithm: agent.algorithm(),
         provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git },
-        refinement: Refinement { steps: 0, alpha: 0.05 },
+        refinement: Refinement { steps: if config.algo == Algo::Opgd { config.refine_steps } else { 0 }, alpha: 0.05 },
     };
     let mut networks = agent.export();
     networks[0] = crate::agent::policy_network(policy);
@@ -576,8 +581,8 @@ impl EpisodeTrace {
 }
 
 /// Drives 2 laps with the runtime and keeps the model as `best.model` when it
-/// beats the best so far: clean laps (never off the track) first, then less
-/// time for them.
+/// beats the best so far: clean laps (never off the track) first, then laps
+/// completed, then less time for them.
 fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
     let drive = |policy: &Mlp| -> Result<(Vec<u8>, crate::eval::EvalResult)> {
         let bytes = model_file(agent, policy, config, progress.step, "eval")?;
@@ -592,8 +597,11 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
         None
     };
     let clean = r.off_track_ticks == 0;
+    // Clean laps first, then laps at all (a drive that hits a wall and goes
+    // on beats one that stops), then less time for them (2 laps fit in the
+    // 240 s of an evaluation).
     let clean_laps = if clean { r.laps as f64 } else { 0.0 };
-    let score = clean_laps * 1e6 - r.lap_times.iter().sum::<f64>();
+    let score = clean_laps * 1e7 + r.laps as f64 * 1e5 - r.lap_times.iter().sum::<f64>();
     if progress.best_score.is_none_or(|b| score > b) {
         progress.best_score = Some(score);
         write_atomic(&out.join("best.model"), &bytes)?;

@@ -45,6 +45,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         eval_every: 0,
         policy_average: 0.0,
         random_starts: 0.0,
+        refine_steps: 0,
     }
 }
 
@@ -180,11 +181,13 @@ fn resume_continues_exactly() {
 fn every_algorithm_exports_a_model_the_runtime_drives() {
     for algo in [Algo::Opgd, Algo::Ddpg, Algo::Td3] {
         let dir = run_dir(&format!("e2e-{algo:?}"));
-        let outcome = train(&small(algo, 600), &dir, false, Device::Cpu, true).unwrap();
+        let outcome = train(&TrainConfig { refine_steps: 2, ..small(algo, 600) }, &dir, false, Device::Cpu, true).unwrap();
         let bytes = read(&outcome.model);
         let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
         let model = Model::load(&bytes, &mut weights).unwrap();
         assert_eq!(model.grad().is_some(), algo == Algo::Opgd, "{algo:?}");
+        // The file asks for the run's refinement when it has f_grad to refine with.
+        assert_eq!(model.refinement().steps, if algo == Algo::Opgd { 2 } else { 0 }, "{algo:?}");
         let r = trainer::eval::evaluate(&bytes, "opgd-oval", 1, 200, None).unwrap();
         assert_eq!(r.ticks, 200, "{algo:?} drives");
         // 3 panels (return, critic, actor), 4 with OPGD's residual.
