@@ -226,10 +226,15 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
     let _ = writeln!(md, "\nEach run (final policy as exported, with its file's K; where it first left the track, as distance raced):\n");
     let _ = writeln!(md, "| algorithm | seed | final return | stable | final policy | its flying lap | left the track at | eval-best policy |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
-    for r in runs {
+    let by_algo = algos_of(runs).into_iter().flat_map(|algo| runs.iter().filter(move |r| r.algo == algo));
+    for r in by_algo {
         let verdict = |e: Option<&EvalResult>| match e {
             Some(e) if e.laps >= 2 && e.off_track_ticks == 0 => "clean".to_string(),
-            Some(e) => format!("off, {} lap{}", e.laps, if e.laps == 1 { "" } else { "s" }),
+            Some(e) => {
+                // On the track all along but short of 2 laps: it crawled or stopped.
+                let what = if e.off_track_ticks > 0 { "off" } else { "too slow" };
+                format!("{what}, {} lap{}", e.laps, if e.laps == 1 { "" } else { "s" })
+            }
             None => "-".into(),
         };
         let flying = r.final_eval().and_then(|e| e.lap_times.get(1)).map_or("-".into(), |t| format!("{t:.3} s"));
