@@ -508,7 +508,11 @@ impl Car {
     /// A car at rest at a world pose.
     pub fn new(params: CarParams, track: &Track, pos: [f64; 2], yaw: f64) -> Car {
         // One walk from the start line finds any grid slot.
-        let track_pos = track.locate(pos, track.segment_at(0.0));
+        Car::at_rest(params, pos, yaw, track.locate(pos, track.segment_at(0.0)))
+    }
+
+    /// A car at rest at a world pose already located on the track.
+    fn at_rest(params: CarParams, pos: [f64; 2], yaw: f64, track_pos: TrackPos) -> Car {
         Car {
             fuel: params.fuel,
             engine: params.revs[0],
@@ -537,8 +541,9 @@ impl Car {
     pub fn rolling(params: CarParams, track: &Track, at: TrackPos, speed: f64) -> Car {
         let segment = &track.segments[at.segment];
         let (pos, yaw) = (segment.world(at.along, at.to_middle), segment.heading_at(at.along));
-        let mut car = Car::new(params, track, pos, yaw);
-        car.track_pos = track.locate(pos, at.segment);
+        // Located from its own segment: a walk from the start line may not
+        // reach a point mid-lap.
+        let mut car = Car::at_rest(params, pos, yaw, track.locate(pos, at.segment));
         let speed = speed.max(0.0);
         let p = &car.params;
         car.vel = [speed * yaw.cos(), speed * yaw.sin()];

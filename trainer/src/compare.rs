@@ -167,9 +167,27 @@ fn with_ci(v: &[f64], digits: usize) -> String {
     }
 }
 
+/// 2 laps driven with |trackPos| <= 1 on every tick.
+fn clean(e: &EvalResult) -> bool {
+    e.laps >= 2 && e.off_track_ticks == 0
+}
+
 /// Flying laps of the clean 2-lap results among `evals`.
 fn clean_flying_laps<'a>(evals: impl Iterator<Item = &'a EvalResult>) -> Vec<f64> {
-    evals.filter(|e| e.laps >= 2 && e.off_track_ticks == 0).filter_map(|e| e.lap_times.get(1).copied()).collect()
+    evals.filter(|e| clean(e)).filter_map(|e| e.lap_times.get(1).copied()).collect()
+}
+
+/// One 2-lap drive in a word: clean, off the track, or too slow (on the
+/// track all along but short of 2 laps: it crawled or stopped).
+fn verdict(e: Option<&EvalResult>) -> String {
+    match e {
+        Some(e) if clean(e) => "clean".to_string(),
+        Some(e) => {
+            let what = if e.off_track_ticks > 0 { "off" } else { "too slow" };
+            format!("{what}, {} lap{}", e.laps, if e.laps == 1 { "" } else { "s" })
+        }
+        None => "-".into(),
+    }
 }
 
 /// The summary tables, ready to paste.
@@ -228,15 +246,6 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
     let by_algo = algos_of(runs).into_iter().flat_map(|algo| runs.iter().filter(move |r| r.algo == algo));
     for r in by_algo {
-        let verdict = |e: Option<&EvalResult>| match e {
-            Some(e) if e.laps >= 2 && e.off_track_ticks == 0 => "clean".to_string(),
-            Some(e) => {
-                // On the track all along but short of 2 laps: it crawled or stopped.
-                let what = if e.off_track_ticks > 0 { "off" } else { "too slow" };
-                format!("{what}, {} lap{}", e.laps, if e.laps == 1 { "" } else { "s" })
-            }
-            None => "-".into(),
-        };
         let flying = r.final_eval().and_then(|e| e.lap_times.get(1)).map_or("-".into(), |t| format!("{t:.3} s"));
         let off_at = r.final_eval().and_then(|e| e.first_off_m).map_or("-".into(), |m| format!("{m:.0} m"));
         let _ = writeln!(

@@ -128,15 +128,19 @@ impl Noise {
                         NoiseKind::Gaussian => self.gaussian_sigma[i] * n,
                     };
         }
-        if pulse.left > 0 {
+        let braking = if pulse.left > 0 {
             pulse.left -= 1;
-            out[1] = 0.0;
-            out[2] = pulse.level;
+            true
         // No draw at all without pulses, so runs without them replay as before.
         } else if self.brake_chance > 0.0 && rng.next_f64() < self.brake_chance * eps as f64 {
             pulse.level = 0.2 + 0.8 * rng.next_f64() as f32;
             // Single-decision pulses draw no length, as before holding existed.
             pulse.left = if self.brake_hold > 1 { rng.below(self.brake_hold as usize) as u32 } else { 0 };
+            true
+        } else {
+            false
+        };
+        if braking {
             out[1] = 0.0;
             out[2] = pulse.level;
         }
