@@ -27,8 +27,8 @@ enum Server {
 /// Two laps of g-track-1 with the built-in driver through a proxy with
 /// `faults` both ways. Prints a row of the README's table (`-- --nocapture`
 /// shows them).
-fn race_through(server: Server, faults: Faults) -> (Summary, ProxyStats) {
-    let (summary, stats) = race_through_quietly(server, faults);
+fn race_through(server: Server, faults: Faults) -> (Summary, ProxyStats, u32) {
+    let (summary, stats, server_laps) = race_through_quietly(server, faults);
     let laps: Vec<String> = summary.lap_times.iter().map(|t| format!("{t:.3}")).collect();
     let name = match server {
         Server::Sim => "sim serve",
@@ -42,7 +42,7 @@ fn race_through(server: Server, faults: Faults) -> (Summary, ProxyStats) {
         summary.damage,
         summary.stale_dropped
     );
-    (summary, stats)
+    (summary, stats, server_laps)
 }
 
 fn describe(f: &Faults) -> String {
@@ -65,17 +65,19 @@ fn describe(f: &Faults) -> String {
     parts.join(", ") + " (both ways)"
 }
 
-fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats) {
-    let (port, finished): (u16, Box<dyn FnOnce()>) = match server {
+/// Also the laps the server counted for the car.
+fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats, u32) {
+    let (port, finished): (u16, Box<dyn FnOnce() -> u32>) = match server {
         Server::Sim => {
             let (ports, race) = start_server_with(TRACK, 2, 1, Duration::from_millis(10));
-            (ports[0], Box::new(move || assert_eq!(race.join().unwrap().cars[0].laps, 2)))
+            (ports[0], Box::new(move || race.join().unwrap().cars[0].laps))
         }
         Server::Torcs(port) => {
             let race = torcs::race_for_client(TRACK, 2, port);
             let check = move || {
                 let out = race.join().unwrap();
                 assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
+                scr_laps(&String::from_utf8_lossy(&out.stdout))
             };
             (port, Box::new(check))
         }
@@ -85,10 +87,17 @@ fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats)
     let config = loopback_client(proxy.addr().port(), Duration::from_secs(60), Duration::from_secs(30));
     let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
     let summary = Client::connect(config).unwrap().run(&mut driver).unwrap();
-    finished();
+    let server_laps = finished();
     let stats = proxy.stop().unwrap();
     assert_eq!(summary.ended_by, Some(EndReason::Shutdown), "{summary}");
-    (summary, stats)
+    (summary, stats, server_laps)
+}
+
+/// The SCR car's laps in `torcs/race --json`'s results.
+fn scr_laps(json: &str) -> u32 {
+    let row = json.find("\"module\": \"scr\"").map(|i| &json[i..]).expect("an scr row in torcs/race's results");
+    let laps = row.find("\"laps\": ").map(|i| &row[i + 8..]).expect("its laps");
+    laps.split(|c: char| !c.is_ascii_digit()).next().and_then(|n| n.parse().ok()).expect("a lap count")
 }
 
 /// Each lap within 1 % of the clean network's, never off the track.
@@ -97,7 +106,7 @@ fn assert_as_clean(faults: Faults) -> (Summary, ProxyStats) {
 }
 
 fn assert_as_clean_on(server: Server, clean: &Summary, faults: Faults) -> (Summary, ProxyStats) {
-    let (faulty, stats) = race_through(server, faults);
+    let (faulty, stats, _) = race_through(server, faults);
     assert!(faulty.max_abs_track_pos <= 1.0, "left the track: {faulty}");
     assert_eq!(faulty.lap_times.len(), 2, "{faulty}");
     for (lap, (f, c)) in faulty.lap_times.iter().zip(&clean.lap_times).enumerate() {
@@ -129,10 +138,13 @@ fn a_fifth_of_the_datagrams_lost_still_gives_two_clean_laps() {
 }
 
 fn assert_two_clean_laps_losing_a_fifth(server: Server) {
-    let (summary, stats) = race_through(server, LOSSY);
+    let (summary, stats, server_laps) = race_through(server, LOSSY);
     assert!(stats.dropped.iter().all(|&d| d > 500), "{stats:?}");
     assert!(summary.max_abs_track_pos <= 1.0, "left the track: {summary}");
-    assert_eq!(summary.laps, 2, "{summary}");
+    assert_eq!(server_laps, 2, "the server's count; the bot's: {summary}");
+    // The second lap's time reaches the bot only in the race's last sensor
+    // message, which is dropped a fifth of the time.
+    assert!((1..=2).contains(&summary.laps), "{summary}");
 }
 
 const DUPLICATES: Faults = Faults { duplicate: 0.1, drop: 0.0, delay: Duration::ZERO, jitter: Duration::ZERO, stall_every: None, stall_for: Duration::ZERO };
@@ -151,7 +163,7 @@ fn real_torcs_keeps_control_through_the_same_faults() {
     }
     // One TORCS at a time, on a port of this test's own.
     let server = Server::Torcs(3121);
-    let (clean, _) = race_through(server, NONE);
+    let (clean, ..) = race_through(server, NONE);
     assert!(clean.max_abs_track_pos <= 1.0, "{clean}");
     for faults in [DUPLICATES, JITTER, STALLS] {
         assert_as_clean_on(server, &clean, faults);
