@@ -3,16 +3,20 @@
 //!
 //! Kept: the 0.002 s step with semi-implicit Euler; the Pacejka-like tyre with
 //! TORCS's skid factor, load sensitivity, camber factor and friction circle;
-//! per-wheel spin dynamics; the torque curve with engine braking, limiter
-//! cut and the engine locked to the wheels in gear; the gearbox with its
-//! 0.15 s clutch release (requests wait, drive is cut);
-//! drag, wings and ride-height ground effect with a quasi-static heave;
-//! quasi-static load transfer (longitudinal by CG height, lateral by roll
-//! centres); brakes that lock; the steering rate limit and Ackermann; fuel
-//! mass and use; rolling resistance; barrier collisions with damage.
-//! Dropped: suspension dynamics, pitch and roll states, elevation and
-//! banking (the tracks are flat here), car-to-car SOLID contact (see
-//! `session` for the simple contact model).
+//! per-wheel spin dynamics with TORCS's rear differential (free, spool or
+//! limited slip, the reaction torques' difference included); the torque
+//! curve with engine braking, limiter cut and the engine locked to the
+//! wheels in gear; the gearbox with its 0.15 s clutch release (requests
+//! wait, drive is cut); drag, wings and ride-height ground effect with a
+//! quasi-static heave; quasi-static load transfer (longitudinal by CG
+//! height, lateral by roll centres); the road's bumps (a surface's
+//! `roughness`) loading each wheel's spring and damper; brakes that lock;
+//! the steering rate limit and Ackermann; fuel mass and use; rolling
+//! resistance; barrier collisions with damage.
+//! Dropped: the body's heave, pitch and roll states and the wheels' mass
+//! (loads are quasi-static), elevation and banking (the tracks are flat
+//! here), car-to-car SOLID contact (see `session` for the simple contact
+//! model).
 
 use std::{f64::consts::PI, ops::RangeInclusive};
 
@@ -68,6 +72,10 @@ pub struct CarParams {
     pub camber_factor: [f64; 2],
     /// Wheel spin inertia, kg m^2.
     pub wheel_inertia: f64,
+    /// Suspension bellcrank (wheel travel to damper travel).
+    pub bellcrank: f64,
+    /// Dampers as in [`CarSpec::dampers`], N s/m: front, rear.
+    pub dampers: [[f64; 4]; 2],
     /// `simSkidFactor` of the skill level (semi-pro: 0.3).
     pub skid_factor: f64,
     /// Engine: tickover, limiter, revs max, rad/s.
@@ -84,6 +92,8 @@ pub struct CarParams {
     pub gear_efficiency: [f64; 7],
     /// Final drive ratio.
     pub final_ratio: f64,
+    /// The rear differential.
+    pub differential: Differential,
     /// Shift time, s.
     pub shift_time: f64,
     /// Drag `0.645 Cx A`, N/(m/s)^2.
@@ -131,6 +141,8 @@ pub mod limits {
     pub const REVS: RangeInclusive<f64> = 1.0..=REVS_MAX;
     /// N m.
     pub const TORQUE: RangeInclusive<f64> = -100_000.0..=100_000.0;
+    /// A differential's locking torques, N m (divided by).
+    pub const LOCKING_TORQUE: RangeInclusive<f64> = 1.0..=100_000.0;
     /// kg m^2.
     pub const INERTIA: RangeInclusive<f64> = 0.0..=10_000.0;
     pub const TIME: RangeInclusive<f64> = 0.0..=10.0;
@@ -140,11 +152,29 @@ pub mod limits {
     pub const STIFFNESS: RangeInclusive<f64> = 0.0..=10_000.0;
     /// N/m.
     pub const SPRING: RangeInclusive<f64> = 0.0..=1e9;
+    /// N s/m.
+    pub const DAMPING: RangeInclusive<f64> = 0.0..=1e8;
     /// Pa.
     pub const PRESSURE: RangeInclusive<f64> = 0.0..=1e10;
     pub const STEER_LOCK: RangeInclusive<f64> = 0.001..=PI / 2.0;
     /// rad/s.
     pub const STEER_RATE: RangeInclusive<f64> = 0.001..=1000.0;
+}
+
+/// How the rear differential splits the drive (differential.cpp).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Differential {
+    /// TORCS's free differential: besides half the drive, each side gets
+    /// half the difference of the tyres' reaction torques, which lets a
+    /// wheel that grips less run away from the other.
+    Free,
+    /// Both wheels locked together.
+    Spool,
+    /// Free while the spin difference stays within `max_slip` of the sum
+    /// (less as the drive torque nears `lock`), the excess moved over and
+    /// the drive biased towards the slower wheel; a spool beyond `lock` N m
+    /// of drive or `lock_brake` N m of engine braking.
+    LimitedSlip { max_slip: f64, lock: f64, lock_brake: f64 },
 }
 
 /// A car as its TORCS XML describes it, in SI units: the raw numbers from
@@ -177,6 +207,8 @@ pub struct CarSpec {
     pub shift_time: f64,
     /// `Rear Differential/ratio`.
     pub final_ratio: f64,
+    /// `Rear Differential/type` and its limited-slip numbers.
+    pub differential: Differential,
     /// `Aerodynamics/Cx`, `front area` (m^2).
     pub cx_area: [f64; 2],
     /// `Aerodynamics/front Clift`, `rear Clift`.
@@ -201,6 +233,9 @@ pub struct CarSpec {
     pub wheel_inertia: f64,
     /// Suspension `spring` (N/m) and `bellcrank`.
     pub spring: [f64; 2],
+    /// Dampers, N s/m: `slow bump`, `slow rebound`, `fast bump`, `fast
+    /// rebound`; front (`Front Right Suspension`), rear.
+    pub dampers: [[f64; 4]; 2],
     /// `Brake System/front-rear brake repartition`, `max pressure` (Pa).
     pub brake_system: [f64; 2],
     /// Brakes: disk diameter (m), piston area (m^2), mu: front, rear.
@@ -249,6 +284,7 @@ impl CarSpec {
             ],
             shift_time: 0.15,
             final_ratio: 4.5,
+            differential: Differential::LimitedSlip { max_slip: 0.03, lock: 5000.0, lock_brake: 1500.0 },
             cx_area: [0.35, 1.92],
             clift: [0.69, 0.70],
             wings: [[0.25, 6f64.to_radians()], [0.7, 14f64.to_radians()]],
@@ -261,6 +297,7 @@ impl CarSpec {
             tyre: [1.6, 20.0, 0.8],
             wheel_inertia: 1.22,
             spring: [5500.0 * 0.453_592_37 / 0.0254, 1.1],
+            dampers: [[400.0, 300.0, 60.0, 60.0], [300.0, 400.0, 60.0, 60.0]].map(|d| d.map(|v| v * 0.453_592_37 / 0.0254)),
             brake_system: [0.54, 29000e3],
             brakes: [[0.38, 50e-4, 0.4], [0.33, 25e-4, 0.4]],
             steer: [21f64.to_radians(), 360f64.to_radians()],
@@ -313,6 +350,27 @@ impl CarSpec {
         }
         c.shift_time = num("Gearbox", "shift time", c.shift_time, TIME)?;
         c.final_ratio = num("Rear Differential", "ratio", c.final_ratio, RATIO)?;
+        c.differential = match r.path("Rear Differential").and_then(|d| d.str("type")) {
+            None => c.differential,
+            Some("FREE") => Differential::Free,
+            Some("SPOOL") => Differential::Spool,
+            Some("LIMITED SLIP") => {
+                // TORCS's defaults where neither the file nor its base has a number.
+                let (slip, lock) = match c.differential {
+                    Differential::LimitedSlip { max_slip, lock, .. } => (max_slip, lock),
+                    _ => (0.03, 3000.0),
+                };
+                let lock = num("Rear Differential", "locking input torque", lock, LOCKING_TORQUE)?;
+                Differential::LimitedSlip {
+                    max_slip: num("Rear Differential", "max slip bias", slip, FRACTION)?,
+                    lock,
+                    lock_brake: num("Rear Differential", "locking brake input torque", lock * 0.33, LOCKING_TORQUE)?,
+                }
+            }
+            // The simulator drives the rear wheels of every car: a front- or
+            // four-wheel-drive car (NONE, VISCOUS COUPLER) keeps its base's.
+            Some(_) => c.differential,
+        };
         c.cx_area = [num("Aerodynamics", "Cx", c.cx_area[0], FACTOR)?, num("Aerodynamics", "front area", c.cx_area[1], AREA)?];
         c.clift = [num("Aerodynamics", "front Clift", c.clift[0], LIFT)?, num("Aerodynamics", "rear Clift", c.clift[1], LIFT)?];
         for (k, wing) in ["Front Wing", "Rear Wing"].iter().enumerate() {
@@ -338,6 +396,18 @@ impl CarSpec {
             num("Front Right Wheel", "dynamic friction", c.tyre[2], FRACTION)?,
         ];
         c.wheel_inertia = num("Front Right Wheel", "inertia", c.wheel_inertia, INERTIA)?;
+        for (k, susp) in ["Front Right Suspension", "Rear Right Suspension"].iter().enumerate() {
+            let [slow_bump, slow_rebound, fast_bump, fast_rebound] = c.dampers[k];
+            let slow = [num(susp, "slow bump", slow_bump, DAMPING)?, num(susp, "slow rebound", slow_rebound, DAMPING)?];
+            // TORCS: a missing fast rate is the slow one.
+            let fast_default = |fast: f64, k: usize| if r.path(susp).and_then(|x| x.num(["slow bump", "slow rebound"][k])).is_some() { slow[k] } else { fast };
+            c.dampers[k] = [
+                slow[0],
+                slow[1],
+                num(susp, "fast bump", fast_default(fast_bump, 0), DAMPING)?,
+                num(susp, "fast rebound", fast_default(fast_rebound, 1), DAMPING)?,
+            ];
+        }
         c.spring = [
             num("Front Right Suspension", "spring", c.spring[0], SPRING)?,
             num("Front Right Suspension", "bellcrank", c.spring[1], RATIO)?,
@@ -404,6 +474,8 @@ impl CarParams {
             roll_centre: c.roll_centre,
             ride_height: c.ride_height,
             wheel_rate: c.spring[0] * c.spring[1] * c.spring[1],
+            bellcrank: c.spring[1],
+            dampers: c.dampers,
             tyre_radius: c.tyres.map(|[rim, width, ratio]| rim / 2.0 + width * ratio),
             tyre_mu: mu,
             tyre_bce: [stiffness / pacejka_c, pacejka_c, 0.7],
@@ -419,6 +491,7 @@ impl CarParams {
             gear_inertia: c.gears.map(|g| g[1]),
             gear_efficiency: c.gears.map(|g| g[2]),
             final_ratio: c.final_ratio,
+            differential: c.differential,
             shift_time: c.shift_time,
             drag: 0.645 * c.cx_area[0] * c.cx_area[1],
             clift: c.clift,
@@ -472,7 +545,10 @@ pub struct Car {
     pub yaw: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate: f64,
-    /// Wheel spin rates, rad/s: FL, FR, RL, RR.
+    /// Wheel spin rates, rad/s: FL, FR, RL, RR. (TORCS's wheel.cpp also
+    /// relaxes them, the mean of this step's and the last; measured here, that
+    /// takes the standing start further from TORCS's: 15 % off in speed
+    /// during 1-4 s against 8 %, so it is left out.)
     pub spin: [f64; 4],
     /// Engine speed, rad/s.
     pub engine: f64,
@@ -496,6 +572,87 @@ pub struct Car {
     last_total: [f64; 2],
     /// Lateral tyre force per axle of the last step.
     last_axle_fy: [f64; 2],
+    /// Road bump height under each wheel at the last step, m (NaN before
+    /// the first): its rate drives the dampers.
+    last_bump: [f64; 4],
+}
+
+/// Where a wheel touches the road, looked up once per control tick
+/// ([`Car::contacts`]); the physics steps of the tick move on from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    /// The surface under it.
+    pub surface: Surface,
+    /// Distance along the segment from its start (TORCS's `lg`), m.
+    pub along: f64,
+    /// Distance from the right edge of the strip it is on, m.
+    pub to_right: f64,
+    /// The wheel's world position at the lookup, m.
+    pub at: [f64; 2],
+    /// The track's direction there, a unit vector.
+    pub dir: [f64; 2],
+}
+
+/// TORCS's damper threshold between its slow and fast rates, m/s.
+const DAMPER_THRESHOLD: f64 = 0.5;
+
+/// A damper's force at `v` m/s (+ bump), N, from `[slow bump, slow rebound,
+/// fast bump, fast rebound]` (susp.cpp damperForce).
+fn damper_force(rates: &[f64; 4], v: f64) -> f64 {
+    let v = v.clamp(-10.0, 10.0);
+    let (slow, fast) = if v < 0.0 { (rates[1], rates[3]) } else { (rates[0], rates[2]) };
+    let av = v.abs();
+    let f = if av < DAMPER_THRESHOLD { slow * av } else { fast * av + (slow - fast) * DAMPER_THRESHOLD };
+    f.copysign(v)
+}
+
+/// A spin after `dw` rad/s of braking, which cannot reverse it.
+fn brake_spin(w: f64, dw: f64) -> f64 {
+    if w > 0.0 {
+        (w - dw).max(0.0)
+    } else {
+        (w + dw).min(0.0)
+    }
+}
+
+/// One step of the rear axle's spins `w` (TORCS's axis order: right, left)
+/// under `drive` N m and the tyres' reaction torques `reaction`, each wheel
+/// with `inertia` (differential.cpp SimDifferentialUpdate, brakes apart).
+fn differential(kind: Differential, drive: f64, w: [f64; 2], reaction: [f64; 2], inertia: f64) -> [f64; 2] {
+    let spool = || {
+        let w = w[0] + DT * (drive - reaction[0] - reaction[1]) / (2.0 * inertia);
+        [w, w]
+    };
+    let (mut w0, mut w1) = (w[0], w[1]);
+    let common = w0.abs() + w1.abs();
+    let mut bias = 0.0;
+    match kind {
+        Differential::Spool => return spool(),
+        Differential::LimitedSlip { lock, lock_brake, .. } if drive > lock || drive < -lock_brake => return spool(),
+        Differential::LimitedSlip { max_slip, lock, lock_brake } if common != 0.0 => {
+            let (lock, sign) = if drive >= 0.0 { (lock, 1.0) } else { (-lock_brake, -1.0) };
+            let allowed = max_slip - drive * max_slip / lock;
+            let ratio = (w0 - w1).abs() / common;
+            if ratio > allowed {
+                let excess = (ratio - allowed) * common / 2.0;
+                if w0 > w1 {
+                    (w0, w1) = (w0 - excess, w1 + excess);
+                    bias = -(ratio - allowed) * sign;
+                } else {
+                    (w0, w1) = (w0 + excess, w1 - excess);
+                    bias = (ratio - allowed) * sign;
+                }
+            }
+        }
+        _ => {}
+    }
+    let (t0, t1) = if common != 0.0 {
+        let spider = reaction[1] - reaction[0];
+        ((drive * (1.0 + bias) + spider) / 2.0, (drive * (1.0 - bias) - spider) / 2.0)
+    } else {
+        (drive / 2.0, drive / 2.0)
+    };
+    [w0 + DT * (t0 - reaction[0]) / inertia, w1 + DT * (t1 - reaction[1]) / inertia]
 }
 
 /// Wheel order used inside the model.
@@ -531,6 +688,7 @@ impl Car {
             last_force: [[0.0; 2]; 4],
             last_total: [0.0; 2],
             last_axle_fy: [0.0; 2],
+            last_bump: [f64::NAN; 4],
         }
     }
 
@@ -579,26 +737,45 @@ impl Car {
         [self.params.axle_x[axle], side * self.params.half_track[axle]]
     }
 
-    /// The surfaces under the four wheels. Looked up once per control tick
+    /// Where the four wheels touch the road. Looked up once per control tick
     /// (a wheel moves under 2 m in one), which keeps a tick cheap.
-    pub fn surfaces(&self, track: &Track) -> [Surface; 4] {
-        [0, 1, 2, 3].map(|i| self.surface_under(track, i))
+    pub fn contacts(&self, track: &Track) -> [Contact; 4] {
+        [0, 1, 2, 3].map(|i| self.contact(track, i))
     }
 
-    /// The surface under a wheel: main track, side, or beyond.
-    fn surface_under(&self, track: &Track, i: usize) -> Surface {
+    /// A wheel's world position.
+    fn wheel_position(&self, i: usize) -> [f64; 2] {
         let o = self.wheel_offset(i);
         let (c, s) = (self.yaw.cos(), self.yaw.sin());
-        let p = [self.pos[0] + o[0] * c - o[1] * s, self.pos[1] + o[0] * s + o[1] * c];
-        let tp = track.locate(p, self.track_pos.segment);
+        [self.pos[0] + o[0] * c - o[1] * s, self.pos[1] + o[0] * s + o[1] * c]
+    }
+
+    /// Where a wheel touches: main track, side, or beyond.
+    fn contact(&self, track: &Track, i: usize) -> Contact {
+        let at = self.wheel_position(i);
+        let tp = track.locate(at, self.track_pos.segment);
         let seg = &track.segments[tp.segment];
-        if tp.to_middle.abs() <= seg.width / 2.0 {
-            seg.surface
+        let to_right = seg.width / 2.0 - tp.to_middle;
+        let (surface, to_right) = if tp.to_middle.abs() <= seg.width / 2.0 {
+            (seg.surface, to_right)
         } else if tp.to_middle > 0.0 {
-            seg.sides[0].surface
+            (seg.sides[0].surface, to_right - seg.width)
         } else {
-            seg.sides[1].surface
+            (seg.sides[1].surface, to_right + seg.sides[1].width)
+        };
+        let heading = seg.heading_at(tp.along);
+        Contact { surface, along: tp.along, to_right, at, dir: [heading.cos(), heading.sin()] }
+    }
+
+    /// The road's bump height under wheel `i`, m, from its contact.
+    fn bump(&self, i: usize, contact: &Contact) -> f64 {
+        if contact.surface.roughness == 0.0 {
+            return 0.0;
         }
+        let p = self.wheel_position(i);
+        let d = [p[0] - contact.at[0], p[1] - contact.at[1]];
+        let [dx, dy] = contact.dir;
+        contact.surface.bump(contact.to_right + dx * d[1] - dy * d[0], contact.along + dx * d[0] + dy * d[1])
     }
 
     /// One physics step held on the grid: only the engine runs, in neutral.
@@ -615,9 +792,9 @@ impl Car {
         self.engine = (self.engine + torque / p.engine_inertia * DT).clamp(tickover, p.revs[2]);
     }
 
-    /// One physics step of [`DT`] on the given wheel surfaces
-    /// ([`Car::surfaces`]).
-    pub fn step(&mut self, ctl: &Controls, track: &Track, surfaces: &[Surface; 4]) {
+    /// One physics step of [`DT`] on the given wheel contacts
+    /// ([`Car::contacts`]).
+    pub fn step(&mut self, ctl: &Controls, track: &Track, contacts: &[Contact; 4]) {
         let p = &self.params;
         let clamp = |v: f64, lo: f64, hi: f64| if v.is_finite() { v.clamp(lo, hi) } else { 0.0 };
         let steer = clamp(ctl.steer, -1.0, 1.0);
@@ -704,6 +881,21 @@ impl Car {
             let extra = (axle_load - static_axle[axle] * p.mass / m) / 2.0;
             self.ride[axle] = (p.ride_height[axle] - extra / p.wheel_rate).clamp(0.01, 0.3);
         }
+        // Road bumps (rttrack.cpp, susp.cpp): the wheel follows the road
+        // while the body, far slower, does not, so a bump loads its spring and
+        // damper on top of the quasi-static load (the two never pull). A
+        // wheel with mass that flies over short bumps (tried, TORCS's 20 kg)
+        // took g-track-1 further from TORCS: +2.2 % against -0.7 %.
+        for (i, contact) in contacts.iter().enumerate() {
+            let bump = self.bump(i, contact);
+            let rate = if self.last_bump[i].is_nan() { 0.0 } else { (bump - self.last_bump[i]) / DT };
+            self.last_bump[i] = bump;
+            if bump != 0.0 || rate != 0.0 {
+                let b = p.bellcrank;
+                let extra = p.wheel_rate * bump + b * damper_force(&p.dampers[i / 2], b * rate);
+                fz[i] = (fz[i] + extra).max(0.0);
+            }
+        }
 
         // Tyres (wheel.cpp).
         let [b, c, e] = p.tyre_bce;
@@ -722,7 +914,7 @@ impl Car {
             let vt = wv[0] * cs + wv[1] * sn;
             let vn = -wv[0] * sn + wv[1] * cs;
             let radius = p.tyre_radius[axle];
-            let surface = surfaces[i];
+            let surface = contacts[i].surface;
             rolling += fz[i] * surface.rolling_resistance;
             // Below a crawl the slip is taken against 0.05 m/s, so a car at
             // rest can pull away (TORCS relies on tiny numerical speeds).
@@ -757,35 +949,27 @@ impl Car {
         self.last_total = [fx_tot, fy_tot];
         self.last_axle_fy = axle_fy;
 
-        // Drivetrain: rear drive, torque to the wheels through the clutch.
+        // Drivetrain: rear drive, torque to the wheels through the clutch
+        // (transmission.cpp), split by the differential; the fronts roll free.
         let drive = torque * ratio * (3.0 * transfer).min(1.0);
         let efficiency = p.gear_efficiency[gear_index];
         let driven_inertia = p.gear_inertia[gear_index] * ratio * ratio / 2.0 + p.wheel_inertia / efficiency;
-        for (i, (spin, tyre_torque)) in self.spin.iter_mut().zip(spin_torque).enumerate() {
-            let (inertia, drive_i) = if i >= RL { (driven_inertia, drive / 2.0) } else { (p.wheel_inertia, 0.0) };
-            *spin += DT * (drive_i - tyre_torque) / inertia;
-            // Brake torque opposes the spin and cannot reverse it.
-            let brake_dw = brake * p.brake_torque[i / 2] * DT / inertia;
-            *spin = if *spin > 0.0 { (*spin - brake_dw).max(0.0) } else { (*spin + brake_dw).min(0.0) };
+        let mut raw = self.spin;
+        for i in [FL, FR] {
+            raw[i] -= DT * spin_torque[i] / p.wheel_inertia;
+            raw[i] = brake_spin(raw[i], brake * p.brake_torque[0] * DT / p.wheel_inertia);
         }
-        // Limited slip: keep the rear wheels within 3 % of each other.
-        let (a, bw) = (self.spin[RL], self.spin[RR]);
-        let sum = a.abs() + bw.abs();
-        if sum > 1e-6 {
-            let allowed = 0.03 * sum;
-            let diff = a - bw;
-            if diff.abs() > allowed {
-                let excess = (diff.abs() - allowed) / 2.0 * diff.signum();
-                self.spin[RL] -= excess;
-                self.spin[RR] += excess;
-            }
-        }
+        let brake_dw = brake * p.brake_torque[1] * DT / driven_inertia;
+        // TORCS's first axis of the rear differential is the right wheel.
+        let rear = differential(p.differential, drive, [self.spin[RR], self.spin[RL]], [spin_torque[RR], spin_torque[RL]], driven_inertia);
+        [raw[RR], raw[RL]] = rear.map(|w| brake_spin(w, brake_dw));
 
-        // Engine speed: locked to the wheels in gear, free otherwise.
-        let axle_spin = (self.spin[RL] + self.spin[RR]) / 2.0;
+        // Engine speed (engine.cpp SimEngineUpdateRpm): locked to the wheels
+        // in gear through the clutch pedal, also during a release; free otherwise.
+        let axle_spin = (raw[RL] + raw[RR]) / 2.0;
         let free = self.engine + torque / p.engine_inertia * DT;
-        // The engine follows the clutch pedal only, also during a release.
-        if ratio != 0.0 && clutch_transfer > 0.01 {
+        let engaged = ratio != 0.0 && clutch_transfer > 0.01;
+        if engaged {
             let t4 = clutch_transfer.powi(4);
             self.engine = axle_spin * ratio * t4 + free * (1.0 - t4);
         } else {
@@ -794,11 +978,14 @@ impl Car {
         self.engine = self.engine.max(tickover);
         if self.engine > revs_max {
             self.engine = revs_max;
-            if ratio != 0.0 && clutch_transfer > 0.01 {
-                self.spin[RL] = revs_max / ratio;
-                self.spin[RR] = revs_max / ratio;
+            // The limit holds the wheels back, keeping their difference's proportion.
+            if engaged && axle_spin != 0.0 {
+                let scale = revs_max / ratio / axle_spin;
+                raw[RL] *= scale;
+                raw[RR] *= scale;
             }
         }
+        self.spin = raw;
 
         // Body: rolling resistance, drag, then semi-implicit Euler in the world.
         let mut fx_body = fx_tot + drag;
@@ -862,8 +1049,8 @@ pub fn first_non_finite_step(params: CarParams, track: &Track, steps: usize) -> 
     let mut car = Car::new(params, track, pos, yaw);
     for step in 0..steps {
         let ctl = Controls { steer: (step as f64 * 0.1).sin(), accel: 1.0, brake: 0.0, clutch: 0.0, gear: 1 + step as i32 / 40 };
-        let surfaces = car.surfaces(track);
-        car.step(&ctl, track, &surfaces);
+        let contacts = car.contacts(track);
+        car.step(&ctl, track, &contacts);
         let state = [car.pos[0], car.pos[1], car.vel[0], car.vel[1], car.yaw, car.yaw_rate, car.engine];
         if !state.iter().chain(&car.spin).all(|v| v.is_finite()) {
             return Some((step, Box::new(car)));

@@ -204,9 +204,9 @@ impl Session {
                 }
                 continue;
             }
-            let surfaces = car.surfaces(&track);
+            let contacts = car.contacts(&track);
             for _ in 0..STEPS_PER_TICK {
-                car.step(&ctl, &track, &surfaces);
+                car.step(&ctl, &track, &contacts);
             }
         }
         self.ticks += 1;

@@ -33,3 +33,5 @@ pub mod procs;
 pub mod proxy;
 
 pub mod torcs;
+
+pub mod traction;

@@ -137,6 +137,9 @@ const ARC: RangeInclusive<f64> = 1e-6..=2.0 * std::f64::consts::PI;
 const STEP_LENGTH: RangeInclusive<f64> = 0.0..=100_000.0;
 const MAX_STEPS: usize = 10_000;
 const GRIP: RangeInclusive<f64> = 0.0..=10.0;
+/// Bump heights and wavelengths, m (torcs-data: up to 0.05 and 0.2..4).
+const ROUGHNESS: RangeInclusive<f64> = 0.0..=1.0;
+const WAVELENGTH: RangeInclusive<f64> = 0.01..=1000.0;
 const GRID_DISTANCE: RangeInclusive<f64> = -10_000.0..=10_000.0;
 /// Longest lap, m: the O(1) lookup keeps an entry per metre.
 const MAX_LAP: f64 = 100_000.0;
@@ -150,6 +153,10 @@ fn surface(params: &Params, name: &str) -> Result<Surface, ParamsError> {
     Ok(Surface {
         friction: params.num_in(s, &at, "friction", GRIP)?.unwrap_or(Surface::DEFAULT.friction),
         rolling_resistance: params.num_in(s, &at, "rolling resistance", GRIP)?.unwrap_or(Surface::DEFAULT.rolling_resistance),
+        roughness: params.num_in(s, &at, "roughness", ROUGHNESS)?.map_or(Surface::DEFAULT.roughness, |r| r / 2.0),
+        roughness_wavenumber: params
+            .num_in(s, &at, "roughness wavelength", WAVELENGTH)?
+            .map_or(Surface::DEFAULT.roughness_wavenumber, |l| 2.0 * std::f64::consts::PI / l),
     })
 }
 

@@ -29,18 +29,36 @@ pub enum Kind {
     Right,
 }
 
-/// Grip of a surface (TORCS `friction`, `rolling resistance`).
+/// Grip and texture of a surface (TORCS `friction`, `rolling resistance`,
+/// `roughness`, `roughness wavelength`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Surface {
     /// Tyre friction multiplier (asphalt 1.2, grass 0.4).
     pub friction: f64,
     /// Rolling resistance coefficient.
     pub rolling_resistance: f64,
+    /// Amplitude of the road's bumps, m: half the XML `roughness`
+    /// (track4.cpp). The height is `roughness * sin(k * to_right) * sin(k *
+    /// along)` (rttrack.cpp RtTrackHeightL).
+    pub roughness: f64,
+    /// Their wavenumber `k`, rad/m: 2 pi over the `roughness wavelength`.
+    pub roughness_wavenumber: f64,
 }
 
 impl Surface {
     /// TORCS's defaults for a surface with no values (track4.cpp).
-    pub const DEFAULT: Surface = Surface { friction: 0.8, rolling_resistance: 0.001 };
+    pub const DEFAULT: Surface =
+        Surface { friction: 0.8, rolling_resistance: 0.001, roughness: 0.0, roughness_wavenumber: 2.0 * std::f64::consts::PI };
+
+    /// The height of its bumps at `to_right` m from the strip's right edge
+    /// and `along` m from the segment's start.
+    pub fn bump(&self, to_right: f64, along: f64) -> f64 {
+        if self.roughness == 0.0 {
+            return 0.0;
+        }
+        let k = self.roughness_wavenumber;
+        self.roughness * (k * to_right).sin() * (k * along).sin()
+    }
 }
 
 /// A strip beside the main track, up to its barrier.
