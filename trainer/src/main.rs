@@ -33,7 +33,8 @@ enum Command {
     /// Train one agent; writes metrics.csv, evals.csv, checkpoint.ot and policy.model into --out.
     ///
     /// The defaults are the from-scratch recipe measured in docs/RESULTS.md:
-    /// a decision every 4 ticks, a crash penalty of 1000, stalls after 250
+    /// 60,000 steps with the exploration falling to a quarter, a decision
+    /// every 4 ticks, a crash penalty of 1000, stalls after 250
     /// slow ticks, episodes ending at |trackPos| 0.9, two critics (clipped
     /// double Q), tau 0.005, Gaussian noise with brake pulses, the brake
     /// released at the start, the actor's learning rate falling to a tenth,
@@ -116,8 +117,9 @@ struct TrainArgs {
     /// Track (bundled, torcs-data name, or XML path) for the simulator.
     #[arg(long, default_value = "opgd-speedway")]
     track: String,
-    /// Steps (decisions; each holds its action for --action-repeat ticks).
-    #[arg(long, default_value_t = 30_000)]
+    /// Steps (decisions; each holds its action for --action-repeat ticks;
+    /// 60,000 = 240,000 ticks, about 15-20 minutes on 2 cores).
+    #[arg(long, default_value_t = 60_000)]
     steps: u64,
     /// Seed of networks, exploration and sampling.
     #[arg(long, default_value_t = 0)]
@@ -188,8 +190,8 @@ struct TrainArgs {
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.2,0.05")]
     gaussian_sigma: Vec<f32>,
     /// Exploration epsilon decay per step (DDPG-Keras-Torcs: 1e-5; the
-    /// default takes it from 1 to 0.25 over the default 30,000 steps).
-    #[arg(long, default_value_t = 2.5e-5)]
+    /// default takes it from 1 to 0.25 over the default 60,000 steps).
+    #[arg(long, default_value_t = 1.25e-5)]
     noise_decay: f64,
     /// Exploration epsilon at step 0 (DDPG-Keras-Torcs: 1).
     #[arg(long, default_value_t = 1.0)]
