@@ -57,8 +57,16 @@ pub enum ClientError {
         /// The server refused the datagrams (nothing listens on the port).
         refused: bool,
     },
-    /// The server stopped sending mid-race.
+    /// The server stopped sending (from [`Client::receive_newest`]).
     ServerSilent(Duration),
+    /// The server went silent after the race had started: it stopped, or
+    /// its `***shutdown***` was lost on the way (UDP).
+    SilentMidRace {
+        /// How long it waited.
+        waited: Duration,
+        /// What the run had done up to then.
+        summary: Box<Summary>,
+    },
     /// A tick took longer than the budget under `--strict`.
     OverBudget {
         /// The tick (1-based).
@@ -84,6 +92,12 @@ impl fmt::Display for ClientError {
             ClientError::ServerSilent(d) => {
                 write!(f, "the server sent nothing for {:.0} s", d.as_secs_f64())
             }
+            ClientError::SilentMidRace { waited, summary } => write!(
+                f,
+                "the server sent nothing for {:.0} s after {} ticks (stopped, or its ***shutdown*** was lost)",
+                waited.as_secs_f64(),
+                summary.ticks
+            ),
             ClientError::OverBudget { tick, micros, .. } => {
                 write!(f, "tick {tick} took {micros} us, over the budget (--strict)")
             }
@@ -475,7 +489,13 @@ impl Client {
                 log.summary.ended_by = Some(EndReason::MaxTicks);
                 break;
             }
-            log.summary.stale_dropped += self.receive_newest()?;
+            log.summary.stale_dropped += match self.receive_newest() {
+                Err(ClientError::ServerSilent(waited)) if log.summary.ticks > 0 => {
+                    log.summary.compute = latencies.summary();
+                    return Err(ClientError::SilentMidRace { waited, summary: Box::new(log.summary) });
+                }
+                other => other?,
+            };
             let started = Instant::now();
             let sensors = match ServerMessage::parse(&self.newest) {
                 // A tick already answered (a duplicate) or older than it

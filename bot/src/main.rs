@@ -164,6 +164,10 @@ fn run() -> Result<()> {
             print(&summary, args.json)?;
             bail!("tick {tick} took {micros} us, over the {} us budget (--strict)", args.budget_us)
         }
+        Err(ClientError::SilentMidRace { waited, summary }) => {
+            print(&summary, args.json)?;
+            Err(ClientError::SilentMidRace { waited, summary }.into())
+        }
         Err(e) => Err(e.into()),
     }
 }

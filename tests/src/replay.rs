@@ -25,6 +25,9 @@ pub enum Step {
     Tick(Vec<u8>),
     /// Send `***restart***` and wait for a new init.
     Restart,
+    /// Stop here without a `***shutdown***` (a crashed server, or the
+    /// shutdown lost on the way).
+    Vanish,
 }
 
 /// A scripted server on a loopback port.
@@ -74,7 +77,7 @@ impl ReplayServer {
         false
     }
 
-    /// Runs the script, then sends `***shutdown***`.
+    /// Runs the script, then sends `***shutdown***` (unless it vanished).
     pub fn serve(&self, script: &[Step]) -> ReplayLog {
         let mut log = ReplayLog::default();
         let mut client = self.wait_init(&mut log);
@@ -90,6 +93,7 @@ impl ReplayServer {
                     self.socket.send_to(b"***restart***\0", client).unwrap();
                     client = self.wait_init(&mut log);
                 }
+                Step::Vanish => return log,
             }
         }
         self.socket.send_to(b"***shutdown***\0", client).unwrap();

@@ -3,7 +3,7 @@
 
 use std::{thread, time::Duration};
 
-use bot::{Client, ClientConfig, EndReason};
+use bot::{Client, ClientConfig, ClientError, EndReason};
 use runtime::{scr::Init, Driver, DriverConfig};
 use tests::replay::{sensor_datagrams, ReplayServer, Step};
 
@@ -102,4 +102,25 @@ fn max_ticks_stops_early() {
     let log = serving.join().unwrap();
     assert_eq!(log.actions.len(), 25);
     assert_eq!(log.timeouts, 15);
+}
+
+#[test]
+fn a_server_gone_silent_mid_race_still_gives_the_summary() {
+    let datagrams = sensor_datagrams("g-track-1.scr-trace.gz");
+    let server = ReplayServer::bind(Duration::from_millis(300)).unwrap();
+    let addr = server.addr();
+    let mut script: Vec<Step> = datagrams[..30].iter().cloned().map(Step::Tick).collect();
+    script.push(Step::Vanish);
+    let serving = thread::spawn(move || server.serve(&script));
+    let mut driver = Driver::new(None, DriverConfig::default());
+    let idle = Duration::from_millis(500);
+    let result = Client::connect(ClientConfig { idle_timeout: idle, ..config(addr) }).unwrap().run(&mut driver);
+    serving.join().unwrap();
+    match result {
+        Err(ClientError::SilentMidRace { waited, summary }) => {
+            assert_eq!((waited, summary.ticks, summary.ended_by), (idle, 30, None));
+            assert!(summary.compute.p50_us > 0.0, "the compute times are in: {summary}");
+        }
+        other => panic!("expected SilentMidRace, got {other:?}"),
+    }
 }

@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use bot::{Client, EndReason, Summary};
+use bot::{Client, ClientError, EndReason, Summary};
 use runtime::{Driver, DriverConfig};
 use sim::session::SCR_FAN;
 use tests::{
@@ -86,10 +86,18 @@ fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats,
     // TORCS takes a moment to load.
     let config = loopback_client(proxy.addr().port(), Duration::from_secs(60), Duration::from_secs(30));
     let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
-    let summary = Client::connect(config).unwrap().run(&mut driver).unwrap();
+    let summary = match Client::connect(config).unwrap().run(&mut driver) {
+        Ok(summary) => {
+            assert_eq!(summary.ended_by, Some(EndReason::Shutdown), "{summary}");
+            summary
+        }
+        // A lost `***shutdown***` (when datagrams are dropped) leaves the
+        // bot waiting out its idle timeout; it still reports what it drove.
+        Err(ClientError::SilentMidRace { summary, .. }) if faults.drop > 0.0 => *summary,
+        Err(e) => panic!("{e}"),
+    };
     let server_laps = finished();
     let stats = proxy.stop().unwrap();
-    assert_eq!(summary.ended_by, Some(EndReason::Shutdown), "{summary}");
     (summary, stats, server_laps)
 }
 
