@@ -743,16 +743,15 @@ impl Car {
         [0, 1, 2, 3].map(|i| self.contact(track, i))
     }
 
-    /// A wheel's world position.
-    fn wheel_position(&self, i: usize) -> [f64; 2] {
+    /// A wheel's world position, given the yaw's cosine and sine.
+    fn wheel_position(&self, i: usize, (c, s): (f64, f64)) -> [f64; 2] {
         let o = self.wheel_offset(i);
-        let (c, s) = (self.yaw.cos(), self.yaw.sin());
         [self.pos[0] + o[0] * c - o[1] * s, self.pos[1] + o[0] * s + o[1] * c]
     }
 
     /// Where a wheel touches: main track, side, or beyond.
     fn contact(&self, track: &Track, i: usize) -> Contact {
-        let at = self.wheel_position(i);
+        let at = self.wheel_position(i, (self.yaw.cos(), self.yaw.sin()));
         let tp = track.locate(at, self.track_pos.segment);
         let seg = &track.segments[tp.segment];
         let to_right = seg.width / 2.0 - tp.to_middle;
@@ -768,11 +767,11 @@ impl Car {
     }
 
     /// The road's bump height under wheel `i`, m, from its contact.
-    fn bump(&self, i: usize, contact: &Contact) -> f64 {
+    fn bump(&self, i: usize, contact: &Contact, yaw_cs: (f64, f64)) -> f64 {
         if contact.surface.roughness == 0.0 {
             return 0.0;
         }
-        let p = self.wheel_position(i);
+        let p = self.wheel_position(i, yaw_cs);
         let d = [p[0] - contact.at[0], p[1] - contact.at[1]];
         let [dx, dy] = contact.dir;
         contact.surface.bump(contact.to_right + dx * d[1] - dy * d[0], contact.along + dx * d[0] + dy * d[1])
@@ -886,8 +885,9 @@ impl Car {
         // damper on top of the quasi-static load (the two never pull). A
         // wheel with mass that flies over short bumps (tried, TORCS's 20 kg)
         // took g-track-1 further from TORCS: +2.2 % against -0.7 %.
+        let yaw_cs = (self.yaw.cos(), self.yaw.sin());
         for (i, contact) in contacts.iter().enumerate() {
-            let bump = self.bump(i, contact);
+            let bump = self.bump(i, contact, yaw_cs);
             let rate = if self.last_bump[i].is_nan() { 0.0 } else { (bump - self.last_bump[i]) / DT };
             self.last_bump[i] = bump;
             if bump != 0.0 || rate != 0.0 {
