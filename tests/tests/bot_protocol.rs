@@ -5,7 +5,7 @@ use std::{thread, time::Duration};
 
 use bot::{Client, ClientConfig, ClientError, EndReason};
 use runtime::{scr::Init, Driver, DriverConfig};
-use tests::replay::{sensor_datagrams, ReplayServer, Step};
+use tests::replay::{sensor_datagrams, ReplayLog, ReplayServer, Step};
 
 fn config(server: std::net::SocketAddr) -> ClientConfig {
     ClientConfig {
@@ -19,13 +19,18 @@ fn config(server: std::net::SocketAddr) -> ClientConfig {
     }
 }
 
+/// Serves `script` from a replay server waiting `timeout` for each answer.
+fn serve(script: Vec<Step>, timeout: Duration) -> (std::net::SocketAddr, thread::JoinHandle<ReplayLog>) {
+    let server = ReplayServer::bind(timeout).unwrap();
+    let addr = server.addr();
+    (addr, thread::spawn(move || server.serve(&script)))
+}
+
 #[test]
 fn answers_every_tick_counts_laps_and_exits_on_shutdown() {
     let datagrams = sensor_datagrams("g-track-1.scr-trace.gz");
-    let server = ReplayServer::bind(Duration::from_secs(2)).unwrap();
-    let addr = server.addr();
     let script: Vec<Step> = datagrams.iter().cloned().map(Step::Tick).collect();
-    let serving = thread::spawn(move || server.serve(&script));
+    let (addr, serving) = serve(script, Duration::from_secs(2));
     let mut driver = Driver::new(None, DriverConfig::default());
     let summary = Client::connect(config(addr)).unwrap().run(&mut driver).unwrap();
     let log = serving.join().unwrap();
@@ -72,12 +77,10 @@ fn a_stall_never_leaves_the_client_behind() {
 #[test]
 fn restart_re_identifies() {
     let datagrams = sensor_datagrams("g-track-1.scr-trace.gz");
-    let server = ReplayServer::bind(Duration::from_secs(2)).unwrap();
-    let addr = server.addr();
     let mut script: Vec<Step> = datagrams[..50].iter().cloned().map(Step::Tick).collect();
     script.push(Step::Restart);
     script.extend(datagrams[..50].iter().cloned().map(Step::Tick));
-    let serving = thread::spawn(move || server.serve(&script));
+    let (addr, serving) = serve(script, Duration::from_secs(2));
     let mut driver = Driver::new(None, DriverConfig::default());
     let summary = Client::connect(config(addr)).unwrap().run(&mut driver).unwrap();
     let log = serving.join().unwrap();
@@ -89,10 +92,8 @@ fn restart_re_identifies() {
 #[test]
 fn max_ticks_stops_early() {
     let datagrams = sensor_datagrams("g-track-1.scr-trace.gz");
-    let server = ReplayServer::bind(Duration::from_millis(300)).unwrap();
-    let addr = server.addr();
     let script: Vec<Step> = datagrams[..40].iter().cloned().map(Step::Tick).collect();
-    let serving = thread::spawn(move || server.serve(&script));
+    let (addr, serving) = serve(script, Duration::from_millis(300));
     let mut driver = Driver::new(None, DriverConfig::default());
     let summary = Client::connect(ClientConfig { max_ticks: Some(25), ..config(addr) })
         .unwrap()
@@ -107,11 +108,9 @@ fn max_ticks_stops_early() {
 #[test]
 fn a_server_gone_silent_mid_race_still_gives_the_summary() {
     let datagrams = sensor_datagrams("g-track-1.scr-trace.gz");
-    let server = ReplayServer::bind(Duration::from_millis(300)).unwrap();
-    let addr = server.addr();
     let mut script: Vec<Step> = datagrams[..30].iter().cloned().map(Step::Tick).collect();
     script.push(Step::Vanish);
-    let serving = thread::spawn(move || server.serve(&script));
+    let (addr, serving) = serve(script, Duration::from_millis(300));
     let mut driver = Driver::new(None, DriverConfig::default());
     let idle = Duration::from_millis(500);
     let result = Client::connect(ClientConfig { idle_timeout: idle, ..config(addr) }).unwrap().run(&mut driver);
