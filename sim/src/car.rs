@@ -398,14 +398,17 @@ impl CarSpec {
         c.wheel_inertia = num("Front Right Wheel", "inertia", c.wheel_inertia, INERTIA)?;
         for (k, susp) in ["Front Right Suspension", "Rear Right Suspension"].iter().enumerate() {
             let [slow_bump, slow_rebound, fast_bump, fast_rebound] = c.dampers[k];
-            let slow = [num(susp, "slow bump", slow_bump, DAMPING)?, num(susp, "slow rebound", slow_rebound, DAMPING)?];
-            // TORCS: a missing fast rate is the slow one.
-            let fast_default = |fast: f64, k: usize| if r.path(susp).and_then(|x| x.num(["slow bump", "slow rebound"][k])).is_some() { slow[k] } else { fast };
+            let given = |name: &str| r.path(susp).and_then(|x| x.num(name)).is_some();
+            let bump = num(susp, "slow bump", slow_bump, DAMPING)?;
+            let rebound = num(susp, "slow rebound", slow_rebound, DAMPING)?;
+            // TORCS: a fast rate the file leaves out is its slow one.
+            let fast_bump = if given("slow bump") { bump } else { fast_bump };
+            let fast_rebound = if given("slow rebound") { rebound } else { fast_rebound };
             c.dampers[k] = [
-                slow[0],
-                slow[1],
-                num(susp, "fast bump", fast_default(fast_bump, 0), DAMPING)?,
-                num(susp, "fast rebound", fast_default(fast_rebound, 1), DAMPING)?,
+                bump,
+                rebound,
+                num(susp, "fast bump", fast_bump, DAMPING)?,
+                num(susp, "fast rebound", fast_rebound, DAMPING)?,
             ];
         }
         c.spring = [
@@ -589,7 +592,8 @@ pub struct Contact {
     pub to_right: f64,
     /// The wheel's world position at the lookup, m.
     pub at: [f64; 2],
-    /// The track's direction there, a unit vector.
+    /// The track's direction there, a unit vector (zero on a smooth
+    /// surface, where nothing uses it).
     pub dir: [f64; 2],
 }
 
@@ -762,8 +766,14 @@ impl Car {
         } else {
             (seg.sides[1].surface, to_right + seg.sides[1].width)
         };
-        let heading = seg.heading_at(tp.along);
-        Contact { surface, along: tp.along, to_right, at, dir: [heading.cos(), heading.sin()] }
+        // Only bumps need the direction: a smooth surface skips the trigonometry.
+        let dir = if surface.roughness == 0.0 {
+            [0.0; 2]
+        } else {
+            let heading = seg.heading_at(tp.along);
+            [heading.cos(), heading.sin()]
+        };
+        Contact { surface, along: tp.along, to_right, at, dir }
     }
 
     /// The road's bump height under wheel `i`, m, from its contact.
@@ -994,7 +1004,7 @@ impl Car {
             fx_body -= roll * v[0] / speed;
             fy_tot -= roll * v[1] / speed;
         }
-        let (cy, sy) = (self.yaw.cos(), self.yaw.sin());
+        let (cy, sy) = yaw_cs;
         let acc = [(fx_body * cy - fy_tot * sy) / m, (fx_body * sy + fy_tot * cy) / m];
         self.vel[0] += acc[0] * DT;
         self.vel[1] += acc[1] * DT;

@@ -103,9 +103,10 @@ fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats,
 
 /// The SCR car's laps in `torcs/race --json`'s results.
 fn scr_laps(json: &str) -> u32 {
-    let row = json.find("\"module\": \"scr\"").map(|i| &json[i..]).expect("an scr row in torcs/race's results");
-    let laps = row.find("\"laps\": ").map(|i| &row[i + 8..]).expect("its laps");
-    laps.split(|c: char| !c.is_ascii_digit()).next().and_then(|n| n.parse().ok()).expect("a lap count")
+    let race: serde_json::Value = serde_json::from_str(json).expect("torcs/race --json prints JSON");
+    let rows = race["results"].as_array().expect("its results");
+    let scr = rows.iter().find(|r| r["module"] == "scr").expect("an scr row in the results");
+    scr["laps"].as_u64().expect("a lap count") as u32
 }
 
 /// Each lap within 1 % of the clean network's, never off the track.

@@ -53,9 +53,6 @@ impl Surface {
     /// The height of its bumps at `to_right` m from the strip's right edge
     /// and `along` m from the segment's start.
     pub fn bump(&self, to_right: f64, along: f64) -> f64 {
-        if self.roughness == 0.0 {
-            return 0.0;
-        }
         let k = self.roughness_wavenumber;
         self.roughness * (k * to_right).sin() * (k * along).sin()
     }
