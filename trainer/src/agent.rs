@@ -55,6 +55,23 @@ pub struct AgentConfig {
     /// never leaves the grid; -3 starts it at brake 0.05.
     #[serde(default)]
     pub brake_bias: f64,
+    /// OPGD: what the actor's step follows (f^grad, the paper's line 7).
+    #[serde(default)]
+    pub actor_gradient: ActorGradient,
+}
+
+/// The dQ/da an OPGD actor step follows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum ActorGradient {
+    /// f^grad(s, pi(s)), fitted to the QTable (the paper's Algorithm 1).
+    #[default]
+    GradNet,
+    /// The QTable's central differences of this update themselves, which
+    /// f^grad is fitted to (an ablation: f^grad still learns, for the
+    /// residual and the runtime's refinement, but the actor does not
+    /// follow its approximation).
+    #[value(name = "qtable")]
+    QTable,
 }
 
 fn one() -> usize {
@@ -78,6 +95,7 @@ impl Default for AgentConfig {
             actor_warmup: 0,
             critics: 1,
             brake_bias: 0.0,
+            actor_gradient: ActorGradient::GradNet,
         }
     }
 }
@@ -93,6 +111,10 @@ pub struct Losses {
     pub grad: f64,
     /// `losses/orth_residual`: OPGD's orthogonality residual |f^grad(s, mu)|.
     pub orth_residual: f64,
+    /// `opgd/grad_rel_error`: OPGD's f^grad against the QTable differences
+    /// it was just fitted to, |f^grad - g| / |g| over the batch: how far the
+    /// actor's direction is from the critic's (the loss alone grows with Q).
+    pub grad_rel_error: f64,
 }
 
 /// An algorithm as the training loop sees it.

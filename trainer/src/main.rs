@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::{parser::ValueSource, ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use tch::Device;
 use trainer::{
-    agent::AgentConfig,
+    agent::{ActorGradient, AgentConfig},
     eval::{evaluate, EvalResult},
     noise::Noise,
     train::{train, Algo, TrainConfig},
@@ -219,6 +219,11 @@ struct TrainArgs {
     /// policies in 3 of 5 seeds, K = 0 in 1 (docs/RESULTS.md).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(0..=export::MAX_REFINE_STEPS as i64))]
     refine_steps: u32,
+    /// OPGD: what the actor's step follows: grad-net (f^grad's fit of the
+    /// QTable, the paper's Algorithm 1) or qtable (the QTable's differences
+    /// themselves; an ablation of f^grad's approximation).
+    #[arg(long, value_enum, default_value = "grad-net")]
+    opgd_actor_gradient: ActorGradient,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -388,6 +393,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
             brake_bias: a.brake_bias,
+            actor_gradient: a.opgd_actor_gradient,
             ..AgentConfig::default()
         },
         noise: Noise {

@@ -33,6 +33,9 @@ pub struct Episode {
     pub q_estimate: f64,
     /// The discounted return actually obtained from those decisions (NaN when not logged).
     pub mc_return: f64,
+    /// Mean OPGD f_grad relative error against the QTable's differences (0
+    /// for the other algorithms, NaN when not logged).
+    pub grad_rel_error: f64,
 }
 
 /// Reads every episode of a `metrics.csv`.
@@ -47,8 +50,8 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
         ["step", "return", "critic_loss", "actor_loss", "orth_residual", "laps", "lap_time"].map(column);
     let (step, ret, critic, actor, orth, laps, lap_time) = (step?, ret?, critic?, actor?, orth?, laps?, lap_time?);
     // Columns later versions added: optional.
-    let [ticks, wall_s, q_estimate, mc_return, grad_loss] =
-        ["ticks", "wall_s", "q_estimate", "mc_return", "grad_loss"].map(|name| header.iter().position(|h| *h == name));
+    let [ticks, wall_s, q_estimate, mc_return, grad_loss, grad_rel_error] =
+        ["ticks", "wall_s", "q_estimate", "mc_return", "grad_loss", "grad_rel_error"].map(|name| header.iter().position(|h| *h == name));
     let mut episodes = Vec::new();
     for (n, line) in lines.enumerate() {
         let f: Vec<&str> = line.split(',').collect();
@@ -75,6 +78,7 @@ pub fn read(path: &Path) -> Result<Vec<Episode>> {
             wall_s: optional(wall_s)?,
             q_estimate: optional(q_estimate)?,
             mc_return: optional(mc_return)?,
+            grad_rel_error: optional(grad_rel_error)?,
         });
     }
     Ok(episodes)

@@ -13,6 +13,9 @@
 //!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu);
 //! * line 7, the actor: theta_a += eta dpi/dtheta_a . f_grad(s, pi(s)),
 //!   with f_grad detached (the chain rule with dQ/da supplied by f_grad);
+//!   or, with [`ActorGradient::QTable`], along the QTable's differences
+//!   themselves (what f_grad is fitted to: the ablation that tells what
+//!   f_grad's approximation costs the actor);
 //! * line 5, the orthogonality residual: mean |f_grad(s, mu)|, zero at a
 //!   stationary policy except where an action sits on its bound; logged as
 //!   OPGD's loss curve (the paper's Figure 2).
@@ -22,7 +25,7 @@ use runtime::obs::{ACTION_DIM, OBS_DIM};
 use tch::{Device, Tensor};
 
 use crate::{
-    agent::{self, Agent, AgentConfig, Critic, Losses},
+    agent::{self, ActorGradient, Agent, AgentConfig, Critic, Losses},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -74,9 +77,15 @@ impl Opgd {
                 Opgd::central_differences(&actions, &qv)
             });
             let grad = self.fit_grad(obs, &mu, &g_target);
-            let (actor, _) = self.climb(obs, &a, &mu, true);
+            let climbed = self.climb(obs, &a, &mu, &g_target, true);
             // Stationarity measured on the known gradient: f_grad starts at zero.
-            last = Losses { grad, actor, orth_residual: mean_norm(&g_target), critic: 0.0 };
+            last = Losses {
+                grad,
+                actor: climbed.loss,
+                orth_residual: mean_norm(&g_target),
+                grad_rel_error: climbed.rel_error,
+                critic: 0.0,
+            };
             first.get_or_insert(last);
         }
         (first.unwrap_or_default(), last)
@@ -91,17 +100,22 @@ impl Opgd {
     }
 
     /// Lines 5 and 7: f_grad at (s, mu), detached, is both the orthogonality
-    /// residual and dQ/da for the actor's step (taken when `step`). Returns
-    /// the actor's loss and the residual.
+    /// residual and dQ/da for the actor's step (taken when `step`; with
+    /// [`ActorGradient::QTable`] the step follows `g_target`, the QTable's
+    /// differences, instead).
     /// `a` is the actor's output on `obs` with its graph, `mu` the same
     /// values detached (one actor forward serves the QTable and the step).
-    fn climb(&mut self, obs: &Tensor, a: &Tensor, mu: &Tensor, step: bool) -> (f64, f64) {
-        let dq_da = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, mu)));
-        let loss = -(a * &dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
+    fn climb(&mut self, obs: &Tensor, a: &Tensor, mu: &Tensor, g_target: &Tensor, step: bool) -> Climb {
+        let f_grad = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, mu)));
+        let dq_da = match self.config.actor_gradient {
+            ActorGradient::GradNet => &f_grad,
+            ActorGradient::QTable => g_target,
+        };
+        let loss = -(a * dq_da).sum_dim_intlist([1i64].as_slice(), false, tch::Kind::Float).mean(tch::Kind::Float);
         if step {
             self.actor_opt.minimize(&self.actor.parameters(), &loss);
         }
-        (loss.double_value(&[]), mean_norm(&dq_da))
+        Climb { loss: loss.double_value(&[]), residual: mean_norm(&f_grad), rel_error: relative_error(&f_grad, g_target) }
     }
 
     /// f_grad, to start from a pre-trained one (`--grad-net`).
@@ -112,6 +126,28 @@ impl Opgd {
     /// Line 4 with this agent's critic.
     pub fn q_table(&self, obs: &Tensor, mu: &Tensor) -> (Tensor, Tensor) {
         q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.q().forward(sa))
+    }
+}
+
+/// What [`Opgd::climb`] measured.
+struct Climb {
+    /// The actor's loss, `-mean a . dQ/da`.
+    loss: f64,
+    /// The orthogonality residual, mean |f_grad(s, mu)|.
+    residual: f64,
+    /// f_grad's relative error against the QTable's differences.
+    rel_error: f64,
+}
+
+/// `|approx - exact| / |exact|` over the whole batch (Frobenius norms; 0
+/// when `exact` is zero): how far the direction the actor would follow
+/// is from the one it approximates, whatever the gradients' scale.
+fn relative_error(approx: &Tensor, exact: &Tensor) -> f64 {
+    let scale = exact.square().sum(tch::Kind::Float).double_value(&[]).sqrt();
+    if scale > 0.0 {
+        (approx - exact).square().sum(tch::Kind::Float).double_value(&[]).sqrt() / scale
+    } else {
+        0.0
     }
 }
 
@@ -197,11 +233,17 @@ impl Agent for Opgd {
         let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);
 
         // Lines 5 and 7: the residual, and the actor along f_grad (detached).
-        let (actor_loss, residual) = self.climb(&batch.obs, &a, &mu, self.critic.updates() > warmup);
+        let climbed = self.climb(&batch.obs, &a, &mu, &g_target, self.critic.updates() > warmup);
 
         self.actor.soft_update_into(&mut self.actor_target, tau);
         self.critic.soft_update(tau);
-        Losses { critic: critic_loss, actor: actor_loss, grad: grad_loss, orth_residual: residual }
+        Losses {
+            critic: critic_loss,
+            actor: climbed.loss,
+            grad: grad_loss,
+            orth_residual: climbed.residual,
+            grad_rel_error: climbed.rel_error,
+        }
     }
 
     fn export(&self) -> Vec<Network> {

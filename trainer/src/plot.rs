@@ -299,8 +299,8 @@ fn across_seeds(
 /// The paper's Figure 2 for `runs` (algorithm, episodes of one seed):
 /// `reward.png` (return against environment ticks, and against wall time)
 /// and `loss.png` (critic loss, the critic's mean Q minus the return
-/// actually obtained, OPGD's orthogonality residual and f_grad's loss) in
-/// `out`.
+/// actually obtained, OPGD's orthogonality residual, f_grad's loss and its
+/// relative error) in `out`.
 pub fn figure2(runs: &[(Algo, Vec<Episode>)], out: &Path) -> Result<()> {
     let algos = crate::compare::distinct(runs.iter().map(|r| r.0));
     let last = |f: &dyn Fn(&Episode) -> f64| runs.iter().filter_map(|r| r.1.last()).map(f).filter(|v| v.is_finite()).fold(0.0, f64::max);
@@ -317,7 +317,7 @@ pub fn figure2(runs: &[(Algo, Vec<Episode>)], out: &Path) -> Result<()> {
     })
     .with_context(|| format!("plotting {}", reward.display()))?;
     let loss = out.join("loss.png");
-    figure(&loss, 4, |areas| {
+    figure(&loss, 5, |areas| {
         let critic = by_ticks(&|e| (e.critic_loss > 0.0).then_some(e.critic_loss));
         panel(&areas[0], "critic loss", "mean per episode", &critic, true, &ticks)?;
         let bias = by_ticks(&|e| Some(e.q_estimate - e.mc_return));
@@ -328,7 +328,9 @@ pub fn figure2(runs: &[(Algo, Vec<Episode>)], out: &Path) -> Result<()> {
         let residual = by_ticks(&|e| (e.orth_residual > 0.0).then_some(e.orth_residual));
         panel(&areas[2], "OPGD orthogonality residual", "mean per episode", &residual, true, &ticks)?;
         let grad = by_ticks(&|e| (e.grad_loss > 0.0).then_some(e.grad_loss));
-        panel(&areas[3], "OPGD f_grad loss", "mean per episode", &grad, true, &ticks)
+        panel(&areas[3], "OPGD f_grad loss", "mean per episode", &grad, true, &ticks)?;
+        let rel = by_ticks(&|e| (e.grad_rel_error > 0.0).then_some(e.grad_rel_error));
+        panel(&areas[4], "OPGD f_grad relative error |f_grad - QTable difference| / |QTable difference|", "mean per episode", &rel, false, &ticks)
     })
     .with_context(|| format!("plotting {}", loss.display()))
 }

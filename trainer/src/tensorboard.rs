@@ -90,6 +90,7 @@ fn scalars(e: &Episode) -> Vec<(&'static str, f32)> {
         ("loss/actor", e.actor_loss as f32),
         ("opgd/orthogonality_residual", e.orth_residual as f32),
         ("opgd/grad_loss", e.grad_loss as f32),
+        ("opgd/grad_rel_error", e.grad_rel_error as f32),
         ("time/wall_s", e.wall_s as f32),
     ];
     if let Some(t) = e.lap_time {

@@ -45,7 +45,7 @@ use crate::{
 /// holds its action for `action_repeat` ticks); `q_estimate` and `mc_return`
 /// are the critic's mean Q(s, a) over the episode's first half and the
 /// discounted return actually obtained from the same decisions.
-pub const METRICS_HEADER: &str = "step,episode,return,critic_loss,actor_loss,orth_residual,grad_loss,length,distance,laps,lap_time,ticks,wall_s,q_estimate,mc_return";
+pub const METRICS_HEADER: &str = "step,episode,return,critic_loss,actor_loss,orth_residual,grad_loss,length,distance,laps,lap_time,ticks,wall_s,q_estimate,mc_return,grad_rel_error";
 
 /// Which algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -184,6 +184,9 @@ struct Progress {
     episode_actions: Vec<[f32; ACTION_DIM]>,
     episode_return: f64,
     episode_losses: [f64; 4],
+    /// The sum of the episode's updates' f^grad relative errors (OPGD).
+    #[serde(default)]
+    episode_grad_rel_error: f64,
     episode_updates: u64,
     rng: u64,
     metrics_rows: u64,
@@ -433,11 +436,12 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         if replay.len() >= config.agent.batch && progress.step >= config.learning_starts {
             let batch = replay.sample(config.agent.batch, &mut rng, config.agent.reward_scale, device);
             agent.actor_optimizer().lr = config.actor_lr(progress.step);
-            let Losses { critic, actor, grad, orth_residual } = agent.update(&batch);
+            let Losses { critic, actor, grad, orth_residual, grad_rel_error } = agent.update(&batch);
             average.update(agent.actor());
             for (acc, v) in progress.episode_losses.iter_mut().zip([critic, actor, orth_residual, grad]) {
                 *acc += v;
             }
+            progress.episode_grad_rel_error += grad_rel_error;
             progress.episode_updates += 1;
         }
         progress.step += 1;
@@ -446,11 +450,12 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             let s = step.sensors;
             let n = progress.episode_updates.max(1) as f64;
             let [critic, actor, orth, grad] = progress.episode_losses.map(|v| v / n);
+            let grad_rel_error = progress.episode_grad_rel_error / n;
             let (q, mc) = trace.critic_bias(agent.critic(), config.agent.gamma, config.agent.reward_scale, device);
             let lap_time = if env.laps() > 0 { format!("{:.3}", s.last_lap_time) } else { String::new() };
             writeln!(
                 metrics,
-                "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.1},{},{},{},{:.2},{:.4},{:.4}",
+                "{},{},{:.4},{:.6},{:.6},{:.6},{:.6},{},{:.1},{},{},{},{:.2},{:.4},{:.4},{:.6}",
                 progress.step,
                 progress.episode,
                 progress.episode_return,
@@ -466,6 +471,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
                 wall_before + started.elapsed().as_secs_f64(),
                 q,
                 mc,
+                grad_rel_error,
             )?;
             events.episode(&Episode {
                 step: progress.step,
@@ -480,6 +486,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
                 wall_s: wall_before + started.elapsed().as_secs_f64(),
                 q_estimate: q,
                 mc_return: mc,
+                grad_rel_error,
             })?;
             progress.metrics_rows += 1;
             progress.recent_returns.push(progress.episode_return);
@@ -498,6 +505,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             progress.episode_actions.clear();
             progress.episode_return = 0.0;
             progress.episode_losses = [0.0; 4];
+            progress.episode_grad_rel_error = 0.0;
             progress.episode_updates = 0;
             progress.brake_pulse = BrakePulse::default();
             trace = EpisodeTrace::default();

@@ -11,7 +11,7 @@ use runtime::{
 };
 use tch::{Device, Kind, Tensor};
 use trainer::{
-    agent::{Agent, AgentConfig},
+    agent::{ActorGradient, Agent, AgentConfig, Losses},
     noise::Noise,
     opgd::{q_table, Opgd},
     train::{train, Algo, TrainConfig},
@@ -112,10 +112,11 @@ fn q_table_central_differences_are_the_analytic_gradient() {
     assert!(err < 1e-4, "central differences of a quadratic are exact: {err}");
 }
 
-#[test]
-fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
+/// `train_on_known_q` on the quadratic: the actor's distance to the
+/// optimum before and after, and the first and last losses.
+fn climb_known_q(actor_gradient: ActorGradient) -> (f64, f64, Losses, Losses) {
     tch::manual_seed(5);
-    let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, ..AgentConfig::default() };
+    let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, actor_gradient, ..AgentConfig::default() };
     let mut agent = Opgd::new(config, Device::Cpu);
     let obs = Tensor::zeros([64, OBS_DIM as i64], (Kind::Float, Device::Cpu));
     let best = Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3]);
@@ -125,10 +126,28 @@ fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
     };
     let before = distance(&agent);
     let (first, last) = agent.train_on_known_q(&obs, quadratic_q, 600);
-    let after = distance(&agent);
+    (before, distance(&agent), first, last)
+}
+
+#[test]
+fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
+    let (before, after, first, last) = climb_known_q(ActorGradient::GradNet);
     assert!(last.grad < first.grad * 0.2, "f_grad fits the QTable: {} -> {}", first.grad, last.grad);
+    assert!(
+        last.grad_rel_error < 0.5 * first.grad_rel_error,
+        "f_grad's relative error falls: {} -> {}",
+        first.grad_rel_error,
+        last.grad_rel_error
+    );
     assert!(after < before * 0.5, "the actor moves toward the optimum: {before} -> {after}");
     assert!(last.orth_residual < first.orth_residual * 0.5, "residual falls: {} -> {}", first.orth_residual, last.orth_residual);
+}
+
+#[test]
+fn the_actor_also_climbs_the_qtable_differences_themselves() {
+    let (before, after, _, last) = climb_known_q(ActorGradient::QTable);
+    assert!(after < before * 0.5, "the actor moves toward the optimum: {before} -> {after}");
+    assert!(last.grad_rel_error.is_finite(), "f_grad is still fitted and measured");
 }
 
 #[test]
@@ -222,6 +241,7 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
                 wall_s: i as f64,
                 q_estimate: f64::NAN,
                 mc_return: f64::NAN,
+                grad_rel_error: 0.0,
             })
             .collect()
     };
