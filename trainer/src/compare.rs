@@ -41,6 +41,9 @@ pub struct RunSummary {
     /// The evaluation-best policy (`best.model`) driven the same way, with
     /// its file's K.
     pub best_eval: Option<EvalResult>,
+    /// OPGD: f_grad's mean relative error against the QTable's differences
+    /// over the last 10 % of the run (none where not logged).
+    pub grad_rel_error: Option<f64>,
 }
 
 impl RunSummary {
@@ -77,7 +80,9 @@ pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSu
         Err(_) => None,
     };
     let last_ticks = episodes.last().map_or(0, |e| e.ticks);
-    let tail: Vec<f64> = episodes.iter().filter(|e| e.ticks as f64 >= 0.9 * last_ticks as f64).map(|e| e.ret).collect();
+    let tail_episodes: Vec<&metrics::Episode> = episodes.iter().filter(|e| e.ticks as f64 >= 0.9 * last_ticks as f64).collect();
+    let tail: Vec<f64> = tail_episodes.iter().map(|e| e.ret).collect();
+    let rel_errors: Vec<f64> = tail_episodes.iter().map(|e| e.grad_rel_error).filter(|v| v.is_finite() && *v > 0.0).collect();
     let returns: Vec<f64> = episodes.iter().map(|e| e.ret).collect();
     let best_return = returns.windows(10.min(returns.len()).max(1)).map(|w| w.iter().sum::<f64>() / w.len() as f64).fold(f64::NEG_INFINITY, f64::max);
     Ok(RunSummary {
@@ -91,6 +96,7 @@ pub fn summarize(algo: Algo, seed: u64, dir: &Path, track: &str) -> Result<RunSu
         eval,
         file_refine_steps,
         best_eval,
+        grad_rel_error: (!rel_errors.is_empty()).then(|| mean(&rel_errors)),
     })
 }
 
@@ -242,15 +248,16 @@ pub fn summary_markdown(base: &TrainConfig, runs: &[RunSummary]) -> String {
         let _ = writeln!(md, "| flying lap of the evaluation-best policy, s | {} |", diff(&bests(&opgd), &bests(&ddpg), 3));
     }
     let _ = writeln!(md, "\nEach run (final policy as exported, with its file's K; where it first left the track, as distance raced):\n");
-    let _ = writeln!(md, "| algorithm | seed | final return | stable | final policy | its flying lap | left the track at | eval-best policy |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| algorithm | seed | final return | stable | final policy | its flying lap | left the track at | eval-best policy | f_grad relative error, last 10 % |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let by_algo = algos_of(runs).into_iter().flat_map(|algo| runs.iter().filter(move |r| r.algo == algo));
     for r in by_algo {
         let flying = r.final_eval().and_then(|e| e.lap_times.get(1)).map_or("-".into(), |t| format!("{t:.3} s"));
         let off_at = r.final_eval().and_then(|e| e.first_off_m).map_or("-".into(), |m| format!("{m:.0} m"));
+        let rel_error = r.grad_rel_error.map_or("-".into(), |v| format!("{v:.3}"));
         let _ = writeln!(
             md,
-            "| {} | {} | {:.0} | {} | {} | {flying} | {off_at} | {} |",
+            "| {} | {} | {:.0} | {} | {} | {flying} | {off_at} | {} | {rel_error} |",
             format!("{:?}", r.algo).to_uppercase(),
             r.seed,
             r.final_return,

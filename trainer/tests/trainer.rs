@@ -250,11 +250,11 @@ fn figure_2_is_drawn_across_seeds_and_bad_metrics_are_named() {
     let runs = vec![(Algo::Opgd, run(1.0)), (Algo::Opgd, run(2.0)), (Algo::Ddpg, run(0.5))];
     trainer::plot::figure2(&runs, &dir).unwrap();
     assert_eq!(png_size(&dir.join("reward.png")), (1000, 660), "return against ticks and against wall time");
-    assert_eq!(png_size(&dir.join("loss.png")), (1000, 1320), "critic loss, overestimation, residual, f_grad loss");
+    assert_eq!(png_size(&dir.join("loss.png")), (1000, 1650), "critic loss, overestimation, residual, f_grad loss and relative error");
 
     let metrics = dir.join("metrics.csv");
     let header = trainer::train::METRICS_HEADER;
-    std::fs::write(&metrics, format!("{header}\n100,0,5.0,0.1,-1,0,0,100,20.0,0,,100,1.0,0,0\n200,1,oops,0.1,-1,0,0,100,20.0,0,,200,2.0,0,0\n")).unwrap();
+    std::fs::write(&metrics, format!("{header}\n100,0,5.0,0.1,-1,0,0,100,20.0,0,,100,1.0,0,0,0\n200,1,oops,0.1,-1,0,0,100,20.0,0,,200,2.0,0,0,0\n")).unwrap();
     let e = format!("{:#}", trainer::metrics::read(&metrics).unwrap_err());
     assert!(e.contains("metrics.csv line 3") && e.contains("return"), "{e}");
 }
