@@ -222,7 +222,7 @@ struct TrainArgs {
     /// OPGD: what the actor's step follows: grad-net (f^grad's fit of the
     /// QTable, the paper's Algorithm 1) or qtable (the QTable's differences
     /// themselves; an ablation of f^grad's approximation). Measured at
-    /// 60,000 steps (docs/RESULTS.md, study8): qtable 3 of 3 clean final
+    /// 60,000 steps (docs/RESULTS.md, study8): qtable 4 of 4 clean final
     /// policies and DDPG's return, grad-net 2 of 4 and about half.
     #[arg(long, value_enum, default_value = "grad-net")]
     opgd_actor_gradient: ActorGradient,
