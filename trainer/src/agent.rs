@@ -58,6 +58,17 @@ pub struct AgentConfig {
     /// OPGD: what the actor's step follows (f^grad, the paper's line 7).
     #[serde(default)]
     pub actor_gradient: ActorGradient,
+    /// OPGD: Adam steps f^grad takes on each update's QTable (1, the
+    /// paper's one fit per update).
+    #[serde(default = "one")]
+    pub grad_fit_steps: usize,
+    /// OPGD: f^grad learns the QTable's differences divided by their
+    /// running RMS, its last layer rescaled whenever that scale moves (the
+    /// outputs preserved, PopArt's scale half): the differences grow about
+    /// a hundredfold over a run, which an unnormalised net chases with a
+    /// fixed step size.
+    #[serde(default)]
+    pub grad_normalise: bool,
 }
 
 /// The dQ/da an OPGD actor step follows.
@@ -96,6 +107,8 @@ impl Default for AgentConfig {
             critics: 1,
             brake_bias: 0.0,
             actor_gradient: ActorGradient::GradNet,
+            grad_fit_steps: 1,
+            grad_normalise: false,
         }
     }
 }

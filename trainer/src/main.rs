@@ -222,10 +222,18 @@ struct TrainArgs {
     /// OPGD: what the actor's step follows: grad-net (f^grad's fit of the
     /// QTable, the paper's Algorithm 1) or qtable (the QTable's differences
     /// themselves; an ablation of f^grad's approximation). Measured at
-    /// 60,000 steps (docs/RESULTS.md, study8): qtable 4 of 4 clean final
-    /// policies and DDPG's return, grad-net 2 of 4 and about half.
+    /// 60,000 steps (docs/RESULTS.md, study8): qtable 5 of 5 clean final
+    /// policies and near DDPG's return, grad-net 2 of 5 and about half.
     #[arg(long, value_enum, default_value = "grad-net")]
     opgd_actor_gradient: ActorGradient,
+    /// OPGD: Adam steps f_grad takes on each update's QTable (the paper: 1).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=64))]
+    opgd_grad_fit_steps: u32,
+    /// OPGD: f_grad learns the QTable's differences divided by their
+    /// running RMS (its last layer rescaled as that moves, the outputs kept;
+    /// the exported f_grad is in Q's units either way).
+    #[arg(long)]
+    opgd_grad_normalise: bool,
     /// Critic updates before the actor's first (useful after --imitate).
     #[arg(long, default_value_t = 0)]
     actor_warmup: i64,
@@ -396,6 +404,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             critics: a.critics.max(1),
             brake_bias: a.brake_bias,
             actor_gradient: a.opgd_actor_gradient,
+            grad_fit_steps: a.opgd_grad_fit_steps as usize,
+            grad_normalise: a.opgd_grad_normalise,
             ..AgentConfig::default()
         },
         noise: Noise {

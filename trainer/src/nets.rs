@@ -70,6 +70,16 @@ impl Mlp {
         });
     }
 
+    /// Multiplies the last layer's weights and bias by `factor`, in place:
+    /// every output scales by it (the head must be linear).
+    pub fn scale_output(&self, factor: f64) {
+        tch::no_grad(|| {
+            let (wt, b) = self.transposed.last().expect("at least one layer");
+            let _ = wt.shallow_clone().g_mul_scalar_(factor);
+            let _ = b.shallow_clone().g_mul_scalar_(factor);
+        });
+    }
+
     /// Every parameter, in order.
     pub fn parameters(&self) -> Vec<&Tensor> {
         self.transposed.iter().flat_map(|(w, b)| [w, b]).collect()

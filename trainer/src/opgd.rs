@@ -10,7 +10,9 @@
 //!   design's Q(s, mu) column is never read, so it is not computed);
 //! * line 6, the critic: TD target with target networks, MSE;
 //! * f_grad is fitted (MSE) to the QTable's central differences
-//!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu);
+//!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu): one Adam step in the
+//!   paper, or several (`grad_fit_steps`), optionally on the differences
+//!   divided by their running RMS (`grad_normalise`, [`GradScale`]);
 //! * line 7, the actor: theta_a += eta dpi/dtheta_a . f_grad(s, pi(s)),
 //!   with f_grad detached (the chain rule with dQ/da supplied by f_grad);
 //!   or, with [`ActorGradient::QTable`], along the QTable's differences
@@ -26,7 +28,7 @@ use tch::{Device, Tensor};
 
 use crate::{
     agent::{self, ActorGradient, Agent, AgentConfig, Critic, Losses},
-    nets::{Adam, Mlp},
+    nets::{self, Adam, Mlp},
     replay::Batch,
 };
 
@@ -40,6 +42,49 @@ pub struct Opgd {
     grad: Mlp,
     actor_opt: Adam,
     grad_opt: Adam,
+    grad_scale: GradScale,
+}
+
+/// f_grad's output unit with `grad_normalise`: the running RMS sigma of the
+/// QTable's differences. The net learns g / sigma and f_grad is sigma times
+/// its output; when sigma moves, the last layer is rescaled so that f_grad
+/// itself does not jump (PopArt's output preservation, without the shift:
+/// a gradient has no offset to track). Without normalisation sigma is 1.
+#[derive(Debug, Default)]
+struct GradScale {
+    /// Running mean of the differences' squares; 0 until measured.
+    mean_square: f64,
+}
+
+impl GradScale {
+    /// The running mean's rate per update: a time constant of about a
+    /// thousand updates, slow against the fit, fast against the hundredfold
+    /// growth of the differences over tens of thousands of updates.
+    const RATE: f64 = 1e-3;
+    /// sigma's floor, so that a flat critic never blows the net's output
+    /// weights up by rescaling.
+    const FLOOR: f64 = 1e-3;
+
+    fn sigma(&self) -> f64 {
+        if self.mean_square > 0.0 {
+            self.mean_square.sqrt().max(Self::FLOOR)
+        } else {
+            1.0
+        }
+    }
+
+    /// Folds this batch's differences into sigma and rescales `net` so that
+    /// sigma times its output stays what it was; returns the new sigma.
+    fn observe(&mut self, g: &Tensor, net: &Mlp) -> f64 {
+        let before = self.sigma();
+        let batch = g.square().mean(tch::Kind::Float).double_value(&[]);
+        self.mean_square = if self.mean_square > 0.0 { self.mean_square + Self::RATE * (batch - self.mean_square) } else { batch };
+        let after = self.sigma();
+        if after != before {
+            net.scale_output(before / after);
+        }
+        after
+    }
 }
 
 impl Opgd {
@@ -56,6 +101,7 @@ impl Opgd {
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
             critic: Critic::new(&config, config.critics, device),
             grad_opt: Adam::new(&grad.parameters(), config.lr_critic),
+            grad_scale: GradScale::default(),
             actor,
             grad,
             config,
@@ -91,12 +137,35 @@ impl Opgd {
         (first.unwrap_or_default(), last)
     }
 
-    /// f_grad(s, mu) fitted (MSE) to the QTable's differences; returns the loss.
+    /// f_grad(s, mu) fitted (MSE) to the QTable's differences, in
+    /// `grad_fit_steps` Adam steps; returns the loss before the first, in
+    /// Q's units (f_grad's error on states it has not yet fitted).
     fn fit_grad(&mut self, obs: &Tensor, mu: &Tensor, g_target: &Tensor) -> f64 {
-        let g = self.grad.forward(&agent::state_action(obs, mu));
-        let loss = g.mse_loss(g_target, tch::Reduction::Mean);
-        self.grad_opt.minimize(&self.grad.parameters(), &loss);
-        loss.double_value(&[])
+        let sigma = if self.config.grad_normalise { self.grad_scale.observe(g_target, &self.grad) } else { 1.0 };
+        let target = g_target / sigma;
+        let sa = agent::state_action(obs, mu);
+        let mut first = None;
+        for _ in 0..self.config.grad_fit_steps.max(1) {
+            let loss = self.grad.forward(&sa).mse_loss(&target, tch::Reduction::Mean);
+            self.grad_opt.minimize(&self.grad.parameters(), &loss);
+            first.get_or_insert_with(|| loss.double_value(&[]));
+        }
+        first.unwrap_or_default() * sigma * sigma
+    }
+
+    /// f_grad at `[s, a]` rows, in Q's units (what the model file holds).
+    pub fn grad_at(&self, sa: &Tensor) -> Tensor {
+        tch::no_grad(|| self.f_grad(sa))
+    }
+
+    /// f_grad in Q's units: sigma times the net.
+    fn f_grad(&self, sa: &Tensor) -> Tensor {
+        let g = self.grad.forward(sa);
+        if self.config.grad_normalise {
+            g * self.grad_scale.sigma()
+        } else {
+            g
+        }
     }
 
     /// Lines 5 and 7: f_grad at (s, mu), detached, is both the orthogonality
@@ -106,7 +175,7 @@ impl Opgd {
     /// `a` is the actor's output on `obs` with its graph, `mu` the same
     /// values detached (one actor forward serves the QTable and the step).
     fn climb(&mut self, obs: &Tensor, a: &Tensor, mu: &Tensor, g_target: &Tensor, step: bool) -> Climb {
-        let f_grad = tch::no_grad(|| self.grad.forward(&agent::state_action(obs, mu)));
+        let f_grad = tch::no_grad(|| self.f_grad(&agent::state_action(obs, mu)));
         let dq_da = match self.config.actor_gradient {
             ActorGradient::GradNet => &f_grad,
             ActorGradient::QTable => g_target,
@@ -118,7 +187,8 @@ impl Opgd {
         Climb { loss: loss.double_value(&[]), residual: mean_norm(&f_grad), rel_error: relative_error(&f_grad, g_target) }
     }
 
-    /// f_grad, to start from a pre-trained one (`--grad-net`).
+    /// f_grad, to start from a pre-trained one (`--grad-net`; sigma is 1
+    /// until the first update, so the loaded net is f_grad as it stands).
     pub fn grad_mut(&mut self) -> &mut Mlp {
         &mut self.grad
     }
@@ -143,11 +213,11 @@ struct Climb {
 /// when `exact` is zero): how far the direction the actor would follow
 /// is from the one it approximates, whatever the gradients' scale.
 fn relative_error(approx: &Tensor, exact: &Tensor) -> f64 {
-    let scale = exact.square().sum(tch::Kind::Float).double_value(&[]).sqrt();
-    if scale > 0.0 {
-        (approx - exact).square().sum(tch::Kind::Float).double_value(&[]).sqrt() / scale
-    } else {
-        0.0
+    // Both sums in one tensor: one read back from the device, not two.
+    let sums = Tensor::stack(&[(approx - exact).square().sum(tch::Kind::Float), exact.square().sum(tch::Kind::Float)], 0);
+    match Vec::<f32>::try_from(sums.to_device(Device::Cpu)).unwrap_or_default()[..] {
+        [error, scale] if scale > 0.0 => (error as f64 / scale as f64).sqrt(),
+        _ => 0.0,
     }
 }
 
@@ -247,7 +317,10 @@ impl Agent for Opgd {
     }
 
     fn export(&self) -> Vec<Network> {
-        vec![agent::policy_network(&self.actor), self.critic.q().to_export(Role::Q), self.grad.to_export(Role::Grad)]
+        // The model file's f_grad is in Q's units: sigma folded into it.
+        let grad = self.grad.copy();
+        grad.scale_output(self.grad_scale.sigma());
+        vec![agent::policy_network(&self.actor), self.critic.q().to_export(Role::Q), grad.to_export(Role::Grad)]
     }
 
     fn named(&self) -> Vec<(String, Tensor)> {
@@ -257,6 +330,7 @@ impl Agent for Opgd {
         v.extend(self.actor_opt.named("actor_opt"));
         v.extend(self.critic.named());
         v.extend(self.grad_opt.named("grad_opt"));
+        v.push(("grad_scale".into(), Tensor::from_slice(&[self.grad_scale.mean_square])));
         v
     }
 
@@ -266,6 +340,9 @@ impl Agent for Opgd {
         self.grad.load("grad", saved)?;
         self.actor_opt.load("actor_opt", saved)?;
         self.critic.load(saved)?;
-        self.grad_opt.load("grad_opt", saved)
+        self.grad_opt.load("grad_opt", saved)?;
+        // Checkpoints from before normalisation have no scale: sigma 1.
+        self.grad_scale.mean_square = nets::find(saved, "grad_scale").map_or(0.0, |t| t.double_value(&[0]));
+        Ok(())
     }
 }

@@ -9,6 +9,7 @@ use runtime::{
     policy::{Backend, Scratch},
     Model,
 };
+use export::{Network, Role};
 use tch::{Device, Kind, Tensor};
 use trainer::{
     agent::{ActorGradient, Agent, AgentConfig, Losses},
@@ -112,11 +113,12 @@ fn q_table_central_differences_are_the_analytic_gradient() {
     assert!(err < 1e-4, "central differences of a quadratic are exact: {err}");
 }
 
-/// `train_on_known_q` on the quadratic: the actor's distance to the
-/// optimum before and after, and the first and last losses.
-fn climb_known_q(actor_gradient: ActorGradient) -> (f64, f64, Losses, Losses) {
+/// `train_on_known_q` on `q_scale` times the quadratic: the actor's
+/// distance to the optimum before and after, the first and last losses,
+/// and the agent.
+fn climb_known_q(config: AgentConfig, q_scale: f64) -> (f64, f64, Losses, Losses, Opgd) {
     tch::manual_seed(5);
-    let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, actor_gradient, ..AgentConfig::default() };
+    let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, ..config };
     let mut agent = Opgd::new(config, Device::Cpu);
     let obs = Tensor::zeros([64, OBS_DIM as i64], (Kind::Float, Device::Cpu));
     let best = Tensor::from_slice(&[0.3f32, 0.6, 0.2]).view([1, 3]);
@@ -125,13 +127,31 @@ fn climb_known_q(actor_gradient: ActorGradient) -> (f64, f64, Losses, Losses) {
         (a - &best).square().sum(Kind::Float).sqrt().double_value(&[])
     };
     let before = distance(&agent);
-    let (first, last) = agent.train_on_known_q(&obs, quadratic_q, 600);
-    (before, distance(&agent), first, last)
+    let (first, last) = agent.train_on_known_q(&obs, |sa| quadratic_q(sa) * q_scale, 600);
+    (before, distance(&agent), first, last, agent)
+}
+
+fn with_gradient(actor_gradient: ActorGradient) -> AgentConfig {
+    AgentConfig { actor_gradient, ..AgentConfig::default() }
+}
+
+/// A model-file network's forward in tch: ReLU hidden layers, a linear head.
+fn exported_forward(net: &Network, x: &Tensor) -> Tensor {
+    let n = net.layers.len();
+    net.layers.iter().enumerate().fold(x.shallow_clone(), |h, (i, layer)| {
+        let w = Tensor::from_slice(&layer.weights).view([layer.shape.outputs as i64, layer.shape.inputs as i64]);
+        let y = h.matmul(&w.tr()) + Tensor::from_slice(&layer.bias);
+        if i + 1 < n {
+            y.relu()
+        } else {
+            y
+        }
+    })
 }
 
 #[test]
 fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
-    let (before, after, first, last) = climb_known_q(ActorGradient::GradNet);
+    let (before, after, first, last, _) = climb_known_q(with_gradient(ActorGradient::GradNet), 1.0);
     assert!(last.grad < first.grad * 0.2, "f_grad fits the QTable: {} -> {}", first.grad, last.grad);
     assert!(
         last.grad_rel_error < 0.5 * first.grad_rel_error,
@@ -145,9 +165,26 @@ fn f_grad_learns_the_gradient_and_the_actor_climbs_it() {
 
 #[test]
 fn the_actor_also_climbs_the_qtable_differences_themselves() {
-    let (before, after, _, last) = climb_known_q(ActorGradient::QTable);
+    let (before, after, _, last, _) = climb_known_q(with_gradient(ActorGradient::QTable), 1.0);
     assert!(after < before * 0.5, "the actor moves toward the optimum: {before} -> {after}");
     assert!(last.grad_rel_error.is_finite(), "f_grad is still fitted and measured");
+}
+
+#[test]
+fn a_normalised_f_grad_steers_the_actor_up_a_steep_q_and_exports_in_q_units() {
+    // A hundredfold Q: the differences' RMS, sigma, is far from 1, so a
+    // model file without sigma folded in would be off by that factor. (An
+    // unnormalised f_grad is still chasing that scale after these updates:
+    // its actor covers a quarter of the way, measured.)
+    let config = AgentConfig { grad_normalise: true, grad_fit_steps: 4, ..AgentConfig::default() };
+    let (before, after, first, last, agent) = climb_known_q(config, 100.0);
+    assert!(after < before * 0.5, "the actor moves toward the optimum along f_grad: {before} -> {after}");
+    assert!(last.orth_residual < first.orth_residual * 0.5, "residual falls: {} -> {}", first.orth_residual, last.orth_residual);
+    let grad = agent.export().into_iter().find(|n| n.role == Role::Grad).expect("OPGD exports f_grad");
+    let sa = Tensor::rand([16, (OBS_DIM + 3) as i64], (Kind::Float, Device::Cpu));
+    let (exported, own) = (exported_forward(&grad, &sa), agent.grad_at(&sa));
+    let err = (&exported - &own).abs().max().double_value(&[]) / own.abs().max().double_value(&[]);
+    assert!(err < 1e-5, "the model file's f_grad is the agent's, in Q's units: relative error {err}");
 }
 
 #[test]
@@ -193,6 +230,25 @@ fn resume_continues_exactly() {
     assert_events_follow_metrics(&whole);
     assert_events_follow_metrics(&split);
     // Provenance differs only in nothing: same steps, same weights.
+    assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
+}
+
+#[test]
+fn a_normalised_opgd_resumes_exactly() {
+    tch::set_num_threads(1);
+    let (whole, split) = (run_dir("whole-norm"), run_dir("split-norm"));
+    let config = |steps| {
+        let mut c = small(Algo::Opgd, steps);
+        c.agent.grad_normalise = true;
+        c.agent.grad_fit_steps = 2;
+        c
+    };
+    train(&config(1400), &whole, false, Device::Cpu, true).unwrap();
+    train(&config(700), &split, false, Device::Cpu, true).unwrap();
+    train(&config(1400), &split, true, Device::Cpu, true).unwrap();
+    // f_grad's scale is part of the checkpoint: the split run's f_grad
+    // losses and model file are the whole run's.
+    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
 }
 
