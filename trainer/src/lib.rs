@@ -9,6 +9,8 @@
 //! * [`nets`], [`replay`], [`noise`], [`average`]: the shared pieces;
 //! * [`train`]: the loop, metrics, checkpoints, export;
 //! * [`eval`]: driving an exported model with the runtime;
+//! * [`grad_fit`]: whether OPGD's f_grad can follow its critic, measured
+//!   from a run's checkpoint;
 //! * [`compare`]: algorithms x seeds on one budget, `summary.md`;
 //! * [`sweep`]: the same on Ray Tune (grids, search spaces, ASHA, clusters);
 //! * [`metrics`], [`plot`]: `metrics.csv` read back, drawn as PNGs.
@@ -18,6 +20,7 @@ pub mod compare;
 pub mod ddpg;
 pub mod env;
 pub mod eval;
+pub mod grad_fit;
 pub mod metrics;
 pub mod nets;
 pub mod noise;

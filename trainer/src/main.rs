@@ -84,6 +84,24 @@ enum Command {
         /// A run folder (with metrics.csv) or a compare folder.
         dir: PathBuf,
     },
+    /// Measure whether an OPGD run's f_grad can follow its critic: from the
+    /// run's checkpoint, with the critic and actor fixed, f_grad's relative
+    /// error against the QTable's differences on held-out replay states,
+    /// before and after fitting it further (the run's f_grad and a fresh
+    /// one) on the rest of the buffer. Prints a Markdown table.
+    GradFit {
+        /// An OPGD run folder (with checkpoint.ot).
+        run: PathBuf,
+        /// Fit steps on the fixed critic.
+        #[arg(long, default_value_t = 4000)]
+        steps: usize,
+        /// States per fit step.
+        #[arg(long, default_value_t = 256)]
+        batch: usize,
+        /// Held-out states measured.
+        #[arg(long, default_value_t = 4096)]
+        states: usize,
+    },
     /// Train one run from a TrainConfig JSON file (what `compare --jobs`
     /// starts in each child process).
     #[command(hide = true)]
@@ -639,6 +657,11 @@ fn run() -> Result<()> {
             for png in written {
                 println!("wrote {}", png.display());
             }
+            Ok(())
+        }
+        Command::GradFit { run, steps, batch, states } => {
+            let report = trainer::grad_fit::measure(&run, steps, batch, states, 8)?;
+            print!("{}", report.to_markdown(&run));
             Ok(())
         }
         Command::Export { run, out } => {

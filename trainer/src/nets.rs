@@ -80,6 +80,11 @@ impl Mlp {
         });
     }
 
+    /// The device the weights live on.
+    pub fn device(&self) -> Device {
+        self.transposed[0].0.device()
+    }
+
     /// Every parameter, in order.
     pub fn parameters(&self) -> Vec<&Tensor> {
         self.transposed.iter().flat_map(|(w, b)| [w, b]).collect()

@@ -153,6 +153,44 @@ impl Opgd {
         first.unwrap_or_default() * sigma * sigma
     }
 
+    /// The critic's slopes at the policy's actions: the QTable's central
+    /// differences at mu = pi(obs), and mu.
+    pub fn critic_slopes(&self, obs: &Tensor) -> (Tensor, Tensor) {
+        let mu = tch::no_grad(|| self.actor.forward(obs));
+        (self.slopes_at(obs, &mu), mu)
+    }
+
+    /// Line 4 and the differences f_grad is fitted to, at actions `mu`.
+    fn slopes_at(&self, obs: &Tensor, mu: &Tensor) -> Tensor {
+        tch::no_grad(|| {
+            let (actions, q) = self.q_table(obs, mu);
+            Opgd::central_differences(&actions, &q)
+        })
+    }
+
+    /// f_grad's relative error against the critic's slopes on `obs`, at
+    /// the policy's actions (what `grad_rel_error` measures in training,
+    /// here on any states: `trainer grad-fit`).
+    pub fn grad_error(&self, obs: &Tensor) -> f64 {
+        let (g, mu) = self.critic_slopes(obs);
+        relative_error(&self.grad_at(&agent::state_action(obs, &mu)), &g)
+    }
+
+    /// One training fit of f_grad to the critic's slopes on `obs` (with
+    /// this agent's fit steps and normalisation), the critic and the actor
+    /// left alone; returns the loss before it.
+    pub fn fit_grad_to_critic(&mut self, obs: &Tensor) -> f64 {
+        let (g, mu) = self.critic_slopes(obs);
+        self.fit_grad(obs, &mu, &g)
+    }
+
+    /// Starts f_grad again from fresh weights (and a fresh optimizer).
+    pub fn reset_grad(&mut self) {
+        self.grad = Mlp::new(&agent::widths(OBS_DIM + ACTION_DIM, &self.config.hidden, ACTION_DIM), Activation::Identity, self.grad.device());
+        self.grad_opt = Adam::new(&self.grad.parameters(), self.config.lr_critic);
+        self.grad_scale = GradScale::default();
+    }
+
     /// f_grad at `[s, a]` rows, in Q's units (what the model file holds).
     pub fn grad_at(&self, sa: &Tensor) -> Tensor {
         tch::no_grad(|| self.f_grad(sa))
@@ -212,7 +250,7 @@ struct Climb {
 /// `|approx - exact| / |exact|` over the whole batch (Frobenius norms; 0
 /// when `exact` is zero): how far the direction the actor would follow
 /// is from the one it approximates, whatever the gradients' scale.
-fn relative_error(approx: &Tensor, exact: &Tensor) -> f64 {
+pub fn relative_error(approx: &Tensor, exact: &Tensor) -> f64 {
     // Both sums in one tensor: one read back from the device, not two.
     let sums = Tensor::stack(&[(approx - exact).square().sum(tch::Kind::Float), exact.square().sum(tch::Kind::Float)], 0);
     match Vec::<f32>::try_from(sums.to_device(Device::Cpu)).unwrap_or_default()[..] {
@@ -296,10 +334,7 @@ impl Agent for Opgd {
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
         let a = self.actor.forward(&batch.obs);
         let mu = a.detach();
-        let g_target = tch::no_grad(|| {
-            let (actions, q) = self.q_table(&batch.obs, &mu);
-            Opgd::central_differences(&actions, &q)
-        });
+        let g_target = self.slopes_at(&batch.obs, &mu);
         let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);
 
         // Lines 5 and 7: the residual, and the actor along f_grad (detached).

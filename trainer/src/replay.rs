@@ -71,23 +71,26 @@ impl Replay {
         self.len = (self.len + 1).min(self.capacity);
     }
 
+    /// The states at storage slots `idx`, `[idx.len(), 29]`.
+    pub fn states(&self, idx: &[usize], device: Device) -> Tensor {
+        gather(&self.obs, OBS_DIM, idx, device)
+    }
+
+    /// Where the next transition goes: the newest is just before it.
+    pub fn next_slot(&self) -> usize {
+        self.next
+    }
+
     /// A uniform minibatch (with replacement).
     pub fn sample(&self, batch: usize, rng: &mut Rng, reward_scale: f32, device: Device) -> Batch {
         let idx: Vec<usize> = (0..batch).map(|_| rng.below(self.len)).collect();
-        let gather = |src: &[f32], width: usize| {
-            let mut out = Vec::with_capacity(batch * width);
-            for &i in &idx {
-                out.extend_from_slice(&src[i * width..(i + 1) * width]);
-            }
-            Tensor::from_slice(&out).view([batch as i64, width as i64]).to_device(device)
-        };
         let reward: Vec<f32> = idx.iter().map(|&i| self.reward[i] * reward_scale).collect();
         Batch {
-            obs: gather(&self.obs, OBS_DIM),
-            action: gather(&self.action, ACTION_DIM),
+            obs: gather(&self.obs, OBS_DIM, &idx, device),
+            action: gather(&self.action, ACTION_DIM, &idx, device),
             reward: Tensor::from_slice(&reward).view([batch as i64, 1]).to_device(device),
-            next_obs: gather(&self.next_obs, OBS_DIM),
-            terminated: gather(&self.terminated, 1),
+            next_obs: gather(&self.next_obs, OBS_DIM, &idx, device),
+            terminated: gather(&self.terminated, 1, &idx, device),
         }
     }
 
@@ -123,4 +126,13 @@ impl Replay {
         anyhow::ensure!(r.obs.len() == r.capacity * OBS_DIM && r.len <= r.capacity, "replay buffer sizes disagree");
         Ok(r)
     }
+}
+
+/// Rows `idx` of a flat array of `width`-wide rows, as `[idx.len(), width]`.
+fn gather(src: &[f32], width: usize, idx: &[usize], device: Device) -> Tensor {
+    let mut out = Vec::with_capacity(idx.len() * width);
+    for &i in idx {
+        out.extend_from_slice(&src[i * width..(i + 1) * width]);
+    }
+    Tensor::from_slice(&out).view([idx.len() as i64, width as i64]).to_device(device)
 }

@@ -350,6 +350,22 @@ fn save_checkpoint(out: &Path, agent: &dyn Agent, average: &PolicyAverage, repla
 /// A checkpoint's tensors, run state and config.
 type Checkpoint = (Vec<(String, Tensor)>, Progress, TrainConfig);
 
+/// A run's checkpoint, for inspection.
+pub struct SavedRun {
+    /// Every tensor: the agent's networks and optimizers, the replay buffer.
+    pub named: Vec<(String, Tensor)>,
+    /// Steps trained.
+    pub steps: u64,
+    /// The run's config.
+    pub config: TrainConfig,
+}
+
+/// Reads a run's checkpoint for inspection.
+pub fn read_checkpoint(run: &Path, device: Device) -> Result<SavedRun> {
+    let (named, progress, config) = load_checkpoint(run, device)?;
+    Ok(SavedRun { named, steps: progress.step, config })
+}
+
 fn load_checkpoint(out: &Path, device: Device) -> Result<Checkpoint> {
     let path = out.join(CHECKPOINT);
     let named = Tensor::load_multi_with_device(&path, device)

@@ -253,6 +253,29 @@ fn a_normalised_opgd_resumes_exactly() {
 }
 
 #[test]
+fn grad_fit_measures_f_grad_on_held_out_states_and_refuses_other_algorithms() {
+    tch::set_num_threads(1);
+    let dir = run_dir("grad-fit");
+    train(&small(Algo::Opgd, 1200), &dir, false, Device::Cpu, true).unwrap();
+    let report = trainer::grad_fit::measure(&dir, 150, 64, 256, 3).unwrap();
+    assert_eq!(report.run_steps, 1200);
+    assert!(report.held_out.is_finite() && report.held_out > 0.0, "{report:?}");
+    assert!(report.half_delta.is_finite() && report.half_delta < 1.0, "the QTable is about the same at half the probe distance: {report:?}");
+    assert_eq!(report.continued.iter().map(|c| c.0).collect::<Vec<_>>(), [0, 50, 100, 150]);
+    assert_eq!(report.continued[0].1, report.held_out, "fit step 0 is the run's f_grad as it was");
+    // A fresh f_grad outputs about 0: its error is about the whole
+    // gradient, and fitting on the other states brings it down.
+    let (first, last) = (report.fresh[0].1, report.fresh.last().unwrap().1);
+    assert!(first > 0.9 && last < first, "fresh f_grad: {first} -> {last}");
+    assert!(report.to_markdown(&dir).contains("| 150 |"));
+
+    let ddpg = run_dir("grad-fit-ddpg");
+    train(&small(Algo::Ddpg, 300), &ddpg, false, Device::Cpu, true).unwrap();
+    let err = trainer::grad_fit::measure(&ddpg, 10, 16, 16, 1).unwrap_err().to_string();
+    assert!(err.contains("only OPGD has an f_grad"), "{err}");
+}
+
+#[test]
 fn every_algorithm_exports_a_model_the_runtime_drives() {
     for algo in [Algo::Opgd, Algo::Ddpg, Algo::Td3] {
         let dir = run_dir(&format!("e2e-{algo:?}"));
