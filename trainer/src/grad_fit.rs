@@ -12,10 +12,11 @@ use std::path::Path;
 
 use anyhow::{ensure, Result};
 use sim::rng::Rng;
-use tch::Device;
+use tch::{Device, Tensor};
 
 use crate::{
-    agent::Agent,
+    agent::{self, Agent},
+    nets::Mlp,
     opgd::{q_table, relative_error, Opgd},
     replay::Replay,
     train::{read_checkpoint, Algo, SavedRun},
@@ -37,6 +38,10 @@ pub struct GradFitReport {
     /// changes within one probe step (a rough critic has slopes no smooth
     /// f_grad matches).
     pub half_delta: f64,
+    /// The critic's exact dQ/da at (s, pi(s)) (autograd: the direction
+    /// DDPG's actor follows) against the QTable's differences, held out:
+    /// how close a perfect f_grad could come to the critic's true slope.
+    pub exact_slope: f64,
     /// `(fit steps, held-out error)` of the run's f_grad fitted further.
     pub continued: Vec<(usize, f64)>,
     /// The same for a freshly initialised f_grad.
@@ -73,6 +78,10 @@ pub fn measure(run: &Path, steps: usize, batch: usize, states: usize, checkpoint
         let (actions, q) = tch::no_grad(|| q_table(&held_states, &mu, config.agent.opgd_delta / 2.0, |sa| agent.critic().forward(sa)));
         relative_error(&Opgd::central_differences(&actions, &q), &g)
     };
+    let exact_slope = {
+        let (g, mu) = agent.critic_slopes(&held_states);
+        relative_error(&exact_slopes(agent.critic(), &held_states, &mu), &g)
+    };
 
     let every = (steps / checkpoints.max(1)).max(1);
     let curve = |agent: &mut Opgd, rng: &mut Rng| -> Vec<(usize, f64)> {
@@ -88,7 +97,15 @@ pub fn measure(run: &Path, steps: usize, batch: usize, states: usize, checkpoint
     let continued = curve(&mut agent, &mut rng);
     agent.reset_grad();
     let fresh = curve(&mut agent, &mut rng);
-    Ok(GradFitReport { run_steps, states, newest, held_out, half_delta, continued, fresh })
+    Ok(GradFitReport { run_steps, states, newest, held_out, half_delta, exact_slope, continued, fresh })
+}
+
+/// dQ/da of `critic` at `(obs, actions)` by autograd, detached.
+fn exact_slopes(critic: &Mlp, obs: &Tensor, actions: &Tensor) -> Tensor {
+    let a = actions.detach().set_requires_grad(true);
+    let q = critic.forward(&agent::state_action(obs, &a)).sum(tch::Kind::Float);
+    // Rows are independent, so the gradient of the sum is each row's dQ/da.
+    Tensor::run_backward(&[q], &[&a], false, false).remove(0)
 }
 
 impl GradFitReport {
@@ -100,7 +117,7 @@ impl GradFitReport {
             run.display(),
             self.run_steps
         );
-        s += &format!("| states | relative error |\n|---|---|\n| newest transitions (the last policy's states) | {:.3} |\n| held out (never fitted below) | {:.3} |\n| the QTable at delta / 2 against delta (held out) | {:.3} |\n\n", self.newest, self.held_out, self.half_delta);
+        s += &format!("| states | relative error |\n|---|---|\n| newest transitions (the last policy's states) | {:.3} |\n| held out (never fitted below) | {:.3} |\n| the QTable at delta / 2 against delta (held out) | {:.3} |\n| the critic's exact dQ/da against the QTable (held out) | {:.3} |\n\n", self.newest, self.held_out, self.half_delta, self.exact_slope);
         s += "| fit steps on the rest of the buffer | run's f_grad, held-out error | fresh f_grad, held-out error |\n|---|---|---|\n";
         for ((k, c), (_, f)) in self.continued.iter().zip(&self.fresh) {
             s += &format!("| {k} | {c:.3} | {f:.3} |\n");

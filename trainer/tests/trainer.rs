@@ -261,6 +261,8 @@ fn grad_fit_measures_f_grad_on_held_out_states_and_refuses_other_algorithms() {
     assert_eq!(report.run_steps, 1200);
     assert!(report.held_out.is_finite() && report.held_out > 0.0, "{report:?}");
     assert!(report.half_delta.is_finite() && report.half_delta < 1.0, "the QTable is about the same at half the probe distance: {report:?}");
+    // A zero or wrong-signed slope would be 1 or more away.
+    assert!(report.exact_slope < 0.3, "the QTable's differences approximate the critic's own slope: {report:?}");
     assert_eq!(report.continued.iter().map(|c| c.0).collect::<Vec<_>>(), [0, 50, 100, 150]);
     assert_eq!(report.continued[0].1, report.held_out, "fit step 0 is the run's f_grad as it was");
     // A fresh f_grad outputs about 0: its error is about the whole
