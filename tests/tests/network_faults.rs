@@ -4,7 +4,7 @@
 //! on a clean network, and a fifth of them lost still gives two clean laps.
 //! Both servers wait 10 ms for each answer, as TORCS's SCR robot does.
 
-use std::time::Duration;
+use std::{sync::Mutex, time::Duration};
 
 use bot::{Client, ClientError, EndReason, Summary};
 use runtime::{Driver, DriverConfig};
@@ -65,8 +65,14 @@ fn describe(f: &Faults) -> String {
     parts.join(", ") + " (both ways)"
 }
 
+/// One race at a time: each answer has 10 ms, so races sharing the cores
+/// with each other would measure the CPU's load, not the network's faults.
+static ONE_RACE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 /// Also the laps the server counted for the car.
 fn race_through_quietly(server: Server, faults: Faults) -> (Summary, ProxyStats, u32) {
+    // A race that failed in another test leaves the lock poisoned, not held.
+    let _turn = ONE_RACE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     let (port, finished): (u16, Box<dyn FnOnce() -> u32>) = match server {
         Server::Sim => {
             let (ports, race) = start_server_with(TRACK, 2, 1, Duration::from_millis(10));
