@@ -72,24 +72,24 @@ pub fn measure(run: &Path, steps: usize, batch: usize, states: usize, checkpoint
     let held_states = replay.states(&pick(&held, states, &mut rng), Device::Cpu);
     let newest: Vec<usize> = (1..=states.min(replay.len())).map(|k| (replay.next_slot() + replay.len() - k) % replay.len()).collect();
     let newest = agent.grad_error(&replay.states(&newest, Device::Cpu));
-    let held_out = agent.grad_error(&held_states);
+    // The critic and the actor stay fixed: the held-out slopes are measured once.
+    let (g, mu) = agent.critic_slopes(&held_states);
+    let held_sa = agent::state_action(&held_states, &mu);
+    let held_error = |agent: &Opgd| relative_error(&agent.grad_at(&held_sa), &g);
+    let held_out = held_error(&agent);
     let half_delta = {
-        let (g, mu) = agent.critic_slopes(&held_states);
         let (actions, q) = tch::no_grad(|| q_table(&held_states, &mu, config.agent.opgd_delta / 2.0, |sa| agent.critic().forward(sa)));
         relative_error(&Opgd::central_differences(&actions, &q), &g)
     };
-    let exact_slope = {
-        let (g, mu) = agent.critic_slopes(&held_states);
-        relative_error(&exact_slopes(agent.critic(), &held_states, &mu), &g)
-    };
+    let exact_slope = relative_error(&exact_slopes(agent.critic(), &held_states, &mu), &g);
 
     let every = (steps / checkpoints.max(1)).max(1);
     let curve = |agent: &mut Opgd, rng: &mut Rng| -> Vec<(usize, f64)> {
-        let mut out = vec![(0, agent.grad_error(&held_states))];
+        let mut out = vec![(0, held_error(agent))];
         for step in 1..=steps {
             agent.fit_grad_to_critic(&replay.states(&pick(&fit, batch, rng), Device::Cpu));
             if step % every == 0 || step == steps {
-                out.push((step, agent.grad_error(&held_states)));
+                out.push((step, held_error(agent)));
             }
         }
         out

@@ -91,11 +91,7 @@ impl Opgd {
     /// Fresh networks.
     pub fn new(config: AgentConfig, device: Device) -> Opgd {
         let actor = agent::actor(&config, device);
-        let grad = Mlp::new(
-            &agent::widths(OBS_DIM + ACTION_DIM, &config.hidden, ACTION_DIM),
-            Activation::Identity,
-            device,
-        );
+        let grad = grad_net(&config, device);
         Opgd {
             actor_target: actor.copy(),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
@@ -186,7 +182,7 @@ impl Opgd {
 
     /// Starts f_grad again from fresh weights (and a fresh optimizer).
     pub fn reset_grad(&mut self) {
-        self.grad = Mlp::new(&agent::widths(OBS_DIM + ACTION_DIM, &self.config.hidden, ACTION_DIM), Activation::Identity, self.grad.device());
+        self.grad = grad_net(&self.config, self.grad.device());
         self.grad_opt = Adam::new(&self.grad.parameters(), self.config.lr_critic);
         self.grad_scale = GradScale::default();
     }
@@ -235,6 +231,11 @@ impl Opgd {
     pub fn q_table(&self, obs: &Tensor, mu: &Tensor) -> (Tensor, Tensor) {
         q_table(obs, mu, self.config.opgd_delta, |sa| self.critic.q().forward(sa))
     }
+}
+
+/// A fresh f_grad: `[s, a]` in, dQ/da out, a linear head.
+fn grad_net(config: &AgentConfig, device: Device) -> Mlp {
+    Mlp::new(&agent::widths(OBS_DIM + ACTION_DIM, &config.hidden, ACTION_DIM), Activation::Identity, device)
 }
 
 /// What [`Opgd::climb`] measured.
