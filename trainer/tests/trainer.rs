@@ -2,7 +2,10 @@
 //! OPGD's pieces do what the paper says, runs repeat and resume bit for bit,
 //! and every algorithm exports a model the runtime loads.
 
-use std::path::{Path, PathBuf};
+use std::{
+    path::{Path, PathBuf},
+    sync::{Mutex, MutexGuard},
+};
 
 use runtime::{
     obs::OBS_DIM,
@@ -15,8 +18,25 @@ use trainer::{
     agent::{ActorGradient, Agent, AgentConfig, Losses},
     noise::Noise,
     opgd::{q_table, Opgd},
-    train::{train, Algo, TrainConfig},
+    train::{Algo, TrainConfig, TrainOutcome},
 };
+
+/// Torch's global generator is one per process, and these tests run in
+/// parallel: whatever seeds it or draws from it (every network's
+/// initialisation) holds this, so that a run compared for exactness starts
+/// from the weights its seed gives and not from a neighbour's draws.
+static TORCH_RNG: Mutex<()> = Mutex::new(());
+
+fn torch_rng() -> MutexGuard<'static, ()> {
+    // A test that failed holding it leaves it poisoned, not held.
+    TORCH_RNG.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// `trainer::train::train` with torch's generator to itself.
+fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, quiet: bool) -> anyhow::Result<TrainOutcome> {
+    let _rng = torch_rng();
+    trainer::train::train(config, out, resume, device, quiet)
+}
 
 fn run_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("trainer-test-{}-{name}", std::process::id()));
@@ -68,6 +88,7 @@ fn metrics_without_wall_time(run: &Path) -> String {
 
 #[test]
 fn runtime_forward_equals_tch_on_recorded_observations() {
+    let _rng = torch_rng();
     tch::manual_seed(3);
     let agent = Opgd::new(AgentConfig::default(), Device::Cpu);
     let config = small(Algo::Opgd, 0);
@@ -117,6 +138,7 @@ fn q_table_central_differences_are_the_analytic_gradient() {
 /// distance to the optimum before and after, the first and last losses,
 /// and the agent.
 fn climb_known_q(config: AgentConfig, q_scale: f64) -> (f64, f64, Losses, Losses, Opgd) {
+    let _rng = torch_rng();
     tch::manual_seed(5);
     let config = AgentConfig { hidden: vec![64, 64], lr_actor: 1e-3, lr_critic: 1e-3, ..config };
     let mut agent = Opgd::new(config, Device::Cpu);
@@ -181,7 +203,10 @@ fn a_normalised_f_grad_steers_the_actor_up_a_steep_q_and_exports_in_q_units() {
     assert!(after < before * 0.5, "the actor moves toward the optimum along f_grad: {before} -> {after}");
     assert!(last.orth_residual < first.orth_residual * 0.5, "residual falls: {} -> {}", first.orth_residual, last.orth_residual);
     let grad = agent.export().into_iter().find(|n| n.role == Role::Grad).expect("OPGD exports f_grad");
-    let sa = Tensor::rand([16, (OBS_DIM + 3) as i64], (Kind::Float, Device::Cpu));
+    let sa = {
+        let _rng = torch_rng();
+        Tensor::rand([16, (OBS_DIM + 3) as i64], (Kind::Float, Device::Cpu))
+    };
     let (exported, own) = (exported_forward(&grad, &sa), agent.grad_at(&sa));
     let err = (&exported - &own).abs().max().double_value(&[]) / own.abs().max().double_value(&[]);
     assert!(err < 1e-5, "the model file's f_grad is the agent's, in Q's units: relative error {err}");
@@ -257,7 +282,11 @@ fn grad_fit_measures_f_grad_on_held_out_states_and_refuses_other_algorithms() {
     tch::set_num_threads(1);
     let dir = run_dir("grad-fit");
     train(&small(Algo::Opgd, 1200), &dir, false, Device::Cpu, true).unwrap();
-    let report = trainer::grad_fit::measure(&dir, 150, 64, 256, 3).unwrap();
+    // Its fresh f_grad draws from torch's generator.
+    let report = {
+        let _rng = torch_rng();
+        trainer::grad_fit::measure(&dir, 150, 64, 256, 3).unwrap()
+    };
     assert_eq!(report.run_steps, 1200);
     assert!(report.held_out.is_finite() && report.held_out > 0.0, "{report:?}");
     assert!(report.half_delta.is_finite() && report.half_delta < 1.0, "the QTable is about the same at half the probe distance: {report:?}");
@@ -273,7 +302,10 @@ fn grad_fit_measures_f_grad_on_held_out_states_and_refuses_other_algorithms() {
 
     let ddpg = run_dir("grad-fit-ddpg");
     train(&small(Algo::Ddpg, 300), &ddpg, false, Device::Cpu, true).unwrap();
-    let err = trainer::grad_fit::measure(&ddpg, 10, 16, 16, 1).unwrap_err().to_string();
+    let err = {
+        let _rng = torch_rng();
+        trainer::grad_fit::measure(&ddpg, 10, 16, 16, 1).unwrap_err().to_string()
+    };
     assert!(err.contains("only OPGD has an f_grad"), "{err}");
 }
 
