@@ -155,6 +155,7 @@ fn bench_model() -> (Vec<u8>, String) {
         policy_average: 0.0,
         random_starts: 0.0,
         refine_steps: 0,
+        reward: trainer::env::Reward::GymTorcs,
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())
 }

@@ -7,7 +7,8 @@
 //! (after DDPG-Keras-Torcs):
 //!
 //! * reward = speedX cos(angle) - |speedX sin(angle)| - speedX |trackPos|
-//!   (speedX in km/h as sent);
+//!   (speedX in km/h as sent), or with `Rules::reward` the progress along
+//!   the track (`Reward::Progress`, for pace);
 //! * terminated: off the track (|trackPos| > 1, `Rules::edge`), facing backwards
 //!   (cos(angle) < 0), or no progress (< 5 km/h after 100 ticks);
 //!   (`Rules::stall_ticks` makes that N consecutive slow ticks instead);
@@ -85,7 +86,28 @@ pub struct Rules {
     /// before it.
     #[serde(default)]
     pub random_starts: f64,
+    /// What a tick earns (before the crash penalty).
+    #[serde(default)]
+    pub reward: Reward,
 }
+
+/// What a tick earns, in km/h (the units of `speedX`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+pub enum Reward {
+    /// DDPG-Keras-Torcs's [`reward`]: speed along the track, less the
+    /// sideways part and speed times |trackPos|, so it pays to stay on the
+    /// centre line.
+    #[default]
+    GymTorcs,
+    /// Progress: the distance raced along the centre line this tick, as a
+    /// speed. Nothing pays for the centre, and the inside of a corner earns
+    /// more per metre driven, so a racing line that uses the track's width
+    /// and cuts the apexes is what pays most (the pace of TORCS's robots).
+    Progress,
+}
+
+/// A simulator tick, s.
+const TICK_S: f32 = 0.02;
 
 /// Exploring starts: speed drawn uniformly up to this, m/s (200 km/h).
 pub const START_SPEED_MAX: f64 = 200.0 / 3.6;
@@ -98,7 +120,15 @@ impl Rules {
     /// The design's starting point (DDPG-Keras-Torcs): a decision every
     /// tick, no penalty.
     pub const DDPG_KERAS_TORCS: Rules =
-        Rules { max_ticks: 4000, action_repeat: 1, crash_penalty: 0.0, stall_ticks: 0, edge: 1.0, random_starts: 0.0 };
+        Rules {
+            max_ticks: 4000,
+            action_repeat: 1,
+            crash_penalty: 0.0,
+            stall_ticks: 0,
+            edge: 1.0,
+            random_starts: 0.0,
+            reward: Reward::GymTorcs,
+        };
 }
 
 /// An environment: the trainer sees only this.
@@ -144,18 +174,26 @@ struct Episode {
     rules: Rules,
     laps: u32,
     last_lap_clock: f32,
+    /// `distRaced` of the previous tick (the progress reward).
+    last_dist_raced: f32,
 }
 
 impl Episode {
-    fn new(rules: Rules) -> Episode {
-        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0 }
+    /// An episode that starts from the sensors `start`.
+    fn new(rules: Rules, start: &Sensors) -> Episode {
+        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0, last_dist_raced: start.dist_raced }
     }
 
     /// Judges the sensors after a step and builds its [`Step`].
     fn step(&mut self, s: Sensors) -> Step {
         let (terminated, truncated) = self.judge(&s);
         let penalty = if terminated { self.rules.crash_penalty } else { 0.0 };
-        Step { obs: obs::encode(&s), reward: reward(&s) - penalty, terminated, truncated, sensors: s }
+        let earned = match self.rules.reward {
+            Reward::GymTorcs => reward(&s),
+            Reward::Progress => (s.dist_raced - self.last_dist_raced) / TICK_S * 3.6,
+        };
+        self.last_dist_raced = s.dist_raced;
+        Step { obs: obs::encode(&s), reward: earned - penalty, terminated, truncated, sensors: s }
     }
 
     /// Counts the tick; returns (terminated, truncated).
@@ -191,7 +229,7 @@ impl SimEnv {
             session,
             driver: driver(),
             sensors: Sensors::IDLE,
-            episode: Episode::new(rules),
+            episode: Episode::new(rules, &Sensors::IDLE),
         }
     }
 }
@@ -222,7 +260,7 @@ impl Env for SimEnv {
             s = self.session.step(&a);
         }
         self.sensors = s;
-        self.episode = Episode::new(self.episode.rules);
+        self.episode = Episode::new(self.episode.rules, &s);
         Ok(obs::encode(&s))
     }
 
@@ -279,7 +317,7 @@ impl ScrEnv {
             client: Client::connect(config)?,
             driver: driver(),
             sensors: Sensors::IDLE,
-            episode: Episode::new(rules),
+            episode: Episode::new(rules, &Sensors::IDLE),
             identified: false,
         })
     }
@@ -327,7 +365,7 @@ impl Env for ScrEnv {
             s = self.next_sensors()?;
         }
         self.sensors = s;
-        self.episode = Episode::new(self.episode.rules);
+        self.episode = Episode::new(self.episode.rules, &s);
         Ok(obs::encode(&s))
     }
 

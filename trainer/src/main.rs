@@ -171,6 +171,12 @@ struct TrainArgs {
     /// 1, then has).
     #[arg(long, default_value_t = 0.9)]
     edge: f32,
+    /// What a tick earns: gym-torcs (DDPG-Keras-Torcs's, speed along the
+    /// track less speed times |trackPos|: it pays to stay on the centre line)
+    /// or progress (the distance raced along the track: racing lines that
+    /// use the width pay; for pace)
+    #[arg(long, value_enum, default_value = "gym-torcs")]
+    reward: trainer::env::Reward,
     /// Discount per decision.
     #[arg(long, default_value_t = 0.99)]
     gamma: f64,
@@ -442,6 +448,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
         refine_steps: a.refine_steps,
+        reward: a.reward,
     }
 }
 

@@ -127,6 +127,10 @@ pub struct TrainConfig {
     /// during training drive with it too). Ignored without f_grad.
     #[serde(default)]
     pub refine_steps: u32,
+    /// What a tick earns (`env::Reward`; runs before it existed used the
+    /// gym_torcs reward).
+    #[serde(default)]
+    pub reward: env::Reward,
 }
 
 fn one() -> u32 {
@@ -151,6 +155,7 @@ impl TrainConfig {
             stall_ticks: self.stall_ticks,
             edge: self.edge,
             random_starts: self.random_starts,
+            reward: self.reward,
         }
     }
 

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use trainer::env::{reward, Env, Rules, SimEnv};
+use trainer::env::{reward, Env, Reward, Rules, SimEnv};
 
 fn env(rules: Rules) -> SimEnv {
     let track = Arc::new(sim::Track::load("opgd-oval").unwrap());
@@ -121,4 +121,31 @@ fn exploring_starts_are_refused_on_an_scr_server() {
     let rules = Rules { random_starts: 0.5, ..Rules::DDPG_KERAS_TORCS };
     let err = trainer::env::ScrEnv::connect("127.0.0.1:9", rules).err().expect("refused");
     assert!(err.to_string().contains("embedded simulator"), "{err}");
+}
+
+#[test]
+fn the_progress_reward_pays_the_distance_raced_and_nothing_for_the_centre() {
+    // From a rolling start, so that every tick (the grid is behind the line)
+    // counts in distRaced.
+    let mut env = env(Rules { reward: Reward::Progress, random_starts: 1.0, ..Rules::DDPG_KERAS_TORCS });
+    env.reset(5).unwrap();
+    let start = env.sensors().dist_raced;
+    let (mut earned, mut gym) = (0.0f64, 0.0f64);
+    for _ in 0..400 {
+        // Half-way to the left edge: gym_torcs's reward docks speed times
+        // |trackPos| for it, progress does not.
+        let now = env.sensors();
+        let steer = (now.angle - (now.track_pos - 0.5) * 0.5) / 0.366;
+        let s = env.step([steer.clamp(-1.0, 1.0), 0.3, 0.0]).unwrap();
+        assert!(!s.terminated, "still on the track at {}", s.sensors.track_pos);
+        earned += s.reward as f64;
+        gym += reward(&s.sensors) as f64;
+    }
+    let raced = (env.sensors().dist_raced - start) as f64;
+    assert!(raced > 100.0, "{raced} m");
+    // The rewards add up to the distance: km/h times 0.02 s / 3.6 is metres.
+    let paid = earned * 0.02 / 3.6;
+    assert!((paid - raced).abs() < 0.01 * raced, "paid {paid:.2} m for {raced:.2} m");
+    assert!(env.sensors().track_pos > 0.3, "the drive left the centre line: {}", env.sensors().track_pos);
+    assert!(gym < 0.97 * earned, "gym_torcs {gym:.0} against progress {earned:.0}");
 }

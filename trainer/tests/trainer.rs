@@ -67,6 +67,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         policy_average: 0.0,
         random_starts: 0.0,
         refine_steps: 0,
+        reward: trainer::env::Reward::GymTorcs,
     }
 }
 
