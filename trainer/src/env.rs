@@ -213,9 +213,13 @@ impl Episode {
     }
 }
 
-/// The embedded simulator, in process.
+/// The embedded simulator, in process, on one track or several (a
+/// generalist trains on a set of tracks; each episode drives one of them,
+/// drawn from its seed).
 pub struct SimEnv {
-    session: Session,
+    /// One session per track; `session` is the current episode's.
+    sessions: Vec<Session>,
+    session: usize,
     driver: Driver<'static>,
     sensors: Sensors,
     episode: Episode,
@@ -224,13 +228,25 @@ pub struct SimEnv {
 impl SimEnv {
     /// An environment on a track with these episode rules.
     pub fn new(track: Arc<Track>, rules: Rules) -> SimEnv {
-        let session = Session::new(SessionConfig::new(track));
+        SimEnv::on_tracks(vec![track], rules)
+    }
+
+    /// An environment whose episodes each drive one of `tracks` (at least
+    /// one), chosen uniformly by the episode's seed.
+    pub fn on_tracks(tracks: Vec<Arc<Track>>, rules: Rules) -> SimEnv {
+        assert!(!tracks.is_empty(), "SimEnv needs a track");
         SimEnv {
-            session,
+            sessions: tracks.into_iter().map(|t| Session::new(SessionConfig::new(t))).collect(),
+            session: 0,
             driver: driver(),
             sensors: Sensors::IDLE,
             episode: Episode::new(rules, &Sensors::IDLE),
         }
+    }
+
+    /// The track of the current episode.
+    pub fn track(&self) -> &Track {
+        self.sessions[self.session].track()
     }
 }
 
@@ -242,22 +258,29 @@ impl Env for SimEnv {
     fn reset(&mut self, seed: u64) -> Result<Obs> {
         // The start follows from the episode's seed alone, so a resumed run
         // starts its episode where the interrupted one did.
+        // The track from a generator of its own, so that one track's starts
+        // are the draws they always were.
+        if self.sessions.len() > 1 {
+            let pick = sim::rng::Rng::new(seed ^ 0x7EAC_5E7D_0000_0002).next_f64() * self.sessions.len() as f64;
+            self.session = (pick as usize).min(self.sessions.len() - 1);
+        }
+        let session = &mut self.sessions[self.session];
         let mut draw = sim::rng::Rng::new(seed ^ 0x57A2_75EE_D000_0001);
         let mut s = if draw.next_f64() < self.episode.rules.random_starts {
-            let track = self.session.track();
+            let track = session.track();
             let dist = draw.next_f64() * track.length;
             let half_width = track.segments[track.segment_at(dist)].width / 2.0;
             // Within the middle half of the track, heading along it.
             let to_middle = (2.0 * draw.next_f64() - 1.0) * half_width / 2.0;
-            self.session.reset_rolling(seed, dist, to_middle, draw.next_f64() * START_SPEED_MAX)
+            session.reset_rolling(seed, dist, to_middle, draw.next_f64() * START_SPEED_MAX)
         } else {
-            self.session.reset(seed)
+            session.reset(seed)
         };
         self.driver.reset();
         // Wait out the prestart on the brakes: nothing to learn there.
         while s.cur_lap_time < 0.0 {
             let a = self.driver.complete(&s, [0.0, 0.0, 1.0]);
-            s = self.session.step(&a);
+            s = session.step(&a);
         }
         self.sensors = s;
         self.episode = Episode::new(self.episode.rules, &s);
@@ -266,7 +289,7 @@ impl Env for SimEnv {
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
         let a = self.driver.complete(&self.sensors, action);
-        self.sensors = self.session.step(&a);
+        self.sensors = self.sessions[self.session].step(&a);
         Ok(self.episode.step(self.sensors))
     }
 
@@ -390,13 +413,15 @@ impl Env for ScrEnv {
 }
 
 /// Parses `--env`: `sim` (default) or `scr:HOST:PORT`.
-pub fn open(spec: &str, track: Option<Arc<Track>>, rules: Rules) -> Result<Box<dyn Env>> {
+pub fn open(spec: &str, tracks: Vec<Arc<Track>>, rules: Rules) -> Result<Box<dyn Env>> {
     if let Some(addr) = spec.strip_prefix("scr:") {
         return Ok(Box::new(ScrEnv::connect(addr, rules)?));
     }
     if spec != "sim" {
         bail!("unknown --env `{spec}`: use `sim` or `scr:HOST:PORT`");
     }
-    let track = track.context("the simulator needs a track")?;
-    Ok(Box::new(SimEnv::new(track, rules)))
+    if tracks.is_empty() {
+        bail!("the simulator needs a track");
+    }
+    Ok(Box::new(SimEnv::on_tracks(tracks, rules)))
 }

@@ -2,7 +2,7 @@
 
 use std::{path::PathBuf, process::ExitCode};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{parser::ValueSource, ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use tch::Device;
 use trainer::{
@@ -132,7 +132,10 @@ struct TrainArgs {
     /// Algorithm.
     #[arg(long, value_enum, default_value = "opgd")]
     algo: Algo,
-    /// Track (bundled, torcs-data name, or XML path) for the simulator.
+    /// Track (bundled, torcs-data name, or XML path) for the simulator; a
+    /// comma-separated list trains one policy on all of them (each episode
+    /// on one, drawn by its seed; evaluations and best.model drive every
+    /// one of them)
     #[arg(long, default_value = "opgd-speedway")]
     track: String,
     /// Steps (decisions; each holds its action for --action-repeat ticks;
@@ -586,6 +589,9 @@ fn run() -> Result<()> {
     match cli.command {
         Command::Compare { algos, seeds, jobs, train } => {
             let base = train_config(&train);
+            if base.tracks().len() != 1 {
+                bail!("compare runs on one track (`--track {}` names {}); train a multi-track policy with `trainer train`", base.track, base.tracks().len());
+            }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
             let runs = if jobs == 1 {
                 trainer::compare::compare(&base, &algos, seeds.max(1), &train.out, train.resume, device(cli.cpu))?

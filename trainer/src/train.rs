@@ -159,6 +159,12 @@ impl TrainConfig {
         }
     }
 
+    /// The tracks trained on: `track` is one name, or several separated by
+    /// commas (a generalist).
+    pub fn tracks(&self) -> Vec<&str> {
+        self.track.split(',').map(str::trim).filter(|t| !t.is_empty()).collect()
+    }
+
     /// The actor's learning rate at `step` (see `actor_lr_end`).
     pub fn actor_lr(&self, step: u64) -> f64 {
         let span = self.steps.saturating_sub(self.learning_starts).max(1) as f64;
@@ -291,12 +297,16 @@ pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>
 
 /// Opens the environment of a config.
 pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
-    let track = if config.env == "sim" {
-        Some(Arc::new(Track::load(&config.track).with_context(|| format!("cannot load track `{}`", config.track))?))
+    let tracks = if config.env == "sim" {
+        config
+            .tracks()
+            .iter()
+            .map(|t| Track::load(t).map(Arc::new).with_context(|| format!("cannot load track `{t}`")))
+            .collect::<Result<Vec<_>>>()?
     } else {
-        None
+        Vec::new()
     };
-    env::open(&config.env, track, config.rules())
+    env::open(&config.env, tracks, config.rules())
 }
 
 /// The model file of an agent, with `policy` (the actor or its average) as
@@ -609,28 +619,63 @@ impl EpisodeTrace {
     }
 }
 
-/// Drives 2 laps with the runtime and keeps the model as `best.model` when it
-/// beats the best so far: clean laps (never off the track) first, then laps
-/// completed, then less time for them.
+/// One evaluation: 2 laps with the runtime on every training track.
+struct Tour {
+    /// Never off the track on any of them.
+    clean: bool,
+    /// Laps completed, all tracks together.
+    laps: u32,
+    /// Their times, s.
+    lap_time_sum: f64,
+    /// The flying lap (the second); with several tracks the sum of theirs,
+    /// when every track has one.
+    flying_lap: Option<f64>,
+    max_abs_track_pos: f64,
+    /// Distance raced where the car first left a track (the first track
+    /// left, in the config's order).
+    first_off_m: Option<f64>,
+}
+
+impl Tour {
+    fn drive(model: &[u8], tracks: &[&str]) -> Result<Tour> {
+        let mut tour = Tour { clean: true, laps: 0, lap_time_sum: 0.0, flying_lap: Some(0.0), max_abs_track_pos: 0.0, first_off_m: None };
+        for track in tracks {
+            let r = crate::eval::evaluate(model, track, 2, 12_000, None)?;
+            tour.clean &= r.off_track_ticks == 0;
+            tour.laps += r.laps;
+            tour.lap_time_sum += r.lap_times.iter().sum::<f64>();
+            tour.flying_lap = tour.flying_lap.zip(r.lap_times.get(1)).map(|(sum, lap)| sum + lap);
+            tour.max_abs_track_pos = tour.max_abs_track_pos.max(r.max_abs_track_pos);
+            tour.first_off_m = tour.first_off_m.or(r.first_off_m);
+        }
+        Ok(tour)
+    }
+
+    /// Clean laps first, then laps at all (a drive that hits a wall and
+    /// goes on beats one that stops), then less time for them (2 laps fit
+    /// in the 240 s of an evaluation).
+    fn score(&self) -> f64 {
+        let clean_laps = if self.clean { self.laps as f64 } else { 0.0 };
+        clean_laps * 1e7 + self.laps as f64 * 1e5 - self.lap_time_sum
+    }
+}
+
+/// Drives 2 laps of every training track with the runtime and keeps the
+/// model as `best.model` when it beats the best so far ([`Tour::score`]).
 fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
-    let drive = |policy: &Mlp| -> Result<(Vec<u8>, crate::eval::EvalResult)> {
+    let drive = |policy: &Mlp| -> Result<(Vec<u8>, Tour)> {
         let bytes = model_file(agent, policy, config, progress.step, "eval")?;
-        let r = crate::eval::evaluate(&bytes, &config.track, 2, 12_000, None)?;
-        Ok((bytes, r))
+        let tour = Tour::drive(&bytes, &config.tracks())?;
+        Ok((bytes, tour))
     };
     let (bytes, r) = drive(average.policy(agent.actor()))?;
     let actor = if average.is_averaging() {
         let (_, a) = drive(agent.actor())?;
-        Some((a.off_track_ticks == 0, a.lap_times.get(1).copied()))
+        Some((a.clean, a.flying_lap))
     } else {
         None
     };
-    let clean = r.off_track_ticks == 0;
-    // Clean laps first, then laps at all (a drive that hits a wall and goes
-    // on beats one that stops), then less time for them (2 laps fit in the
-    // 240 s of an evaluation).
-    let clean_laps = if clean { r.laps as f64 } else { 0.0 };
-    let score = clean_laps * 1e7 + r.laps as f64 * 1e5 - r.lap_times.iter().sum::<f64>();
+    let score = r.score();
     if progress.best_score.is_none_or(|b| score > b) {
         progress.best_score = Some(score);
         write_atomic(&out.join("best.model"), &bytes)?;
@@ -639,8 +684,8 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
         step: progress.step,
         ticks,
         laps: r.laps,
-        clean,
-        flying_lap: r.lap_times.get(1).copied(),
+        clean: r.clean,
+        flying_lap: r.flying_lap,
         max_abs_track_pos: r.max_abs_track_pos,
         first_off_m: r.first_off_m,
         actor,

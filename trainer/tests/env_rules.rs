@@ -149,3 +149,30 @@ fn the_progress_reward_pays_the_distance_raced_and_nothing_for_the_centre() {
     assert!(env.sensors().track_pos > 0.3, "the drive left the centre line: {}", env.sensors().track_pos);
     assert!(gym < 0.97 * earned, "gym_torcs {gym:.0} against progress {earned:.0}");
 }
+
+#[test]
+fn a_set_of_tracks_gives_each_episode_one_by_its_seed() {
+    let load = |name| Arc::new(sim::Track::load(name).unwrap());
+    let names = |env: &mut SimEnv| -> Vec<String> {
+        (0..30)
+            .map(|seed| {
+                env.reset(seed).unwrap();
+                env.step([0.0, 0.5, 0.0]).unwrap();
+                env.track().name.clone()
+            })
+            .collect()
+    };
+    let tracks = || vec![load("opgd-oval"), load("opgd-speedway")];
+    let mut both = SimEnv::on_tracks(tracks(), Rules::DDPG_KERAS_TORCS);
+    let drawn = names(&mut both);
+    let ovals = drawn.iter().filter(|n| n.as_str() == "OPGD Oval").count();
+    assert!((8..=22).contains(&ovals), "about half on each: {ovals} of 30 on opgd-oval, {drawn:?}");
+    assert_eq!(drawn, names(&mut SimEnv::on_tracks(tracks(), Rules::DDPG_KERAS_TORCS)), "the seed decides");
+    // One track: the same episodes as a plain SimEnv.
+    let mut one = SimEnv::on_tracks(vec![load("opgd-oval")], Rules::DDPG_KERAS_TORCS);
+    let mut plain = SimEnv::new(load("opgd-oval"), Rules::DDPG_KERAS_TORCS);
+    for seed in 0..5 {
+        assert_eq!(one.reset(seed).unwrap(), plain.reset(seed).unwrap());
+        assert_eq!(one.step([0.1, 0.7, 0.0]).unwrap(), plain.step([0.1, 0.7, 0.0]).unwrap());
+    }
+}
