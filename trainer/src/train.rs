@@ -421,6 +421,11 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         replay = Replay::load(&named)?;
         progress = saved;
         truncate_metrics(&metrics_path, progress.metrics_rows)?;
+        if saved_config != *config {
+            // Resumed with other settings (a run extended to more steps,
+            // say): config.json says what the run goes on with.
+            write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
+        }
     } else {
         write_atomic(&metrics_path, format!("{METRICS_HEADER}\n").as_bytes())?;
         write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
