@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let plain = ModelFile { header: Header::default(), networks: vec![policy.clone()] };
     let header = Header {
         algorithm: Algorithm::Opgd,
-        provenance: Provenance { track: "fuzz", seed: 1, steps: 2, git_revision: "seed" },
+        provenance: Provenance { track: "fuzz", seed: 1, steps: 2, git_revision: "seed", command: "seed_model" },
         refinement: Refinement { steps: 2, alpha: 0.1 },
         ..Header::default()
     };

@@ -53,8 +53,12 @@ use serde::{Deserialize, Serialize};
 
 /// First 8 bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"OPGDMDL\0";
-/// The layout version this crate reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The layout version this crate writes. Version 2 added
+/// [`Provenance::command`]; version 1 files still load (with an empty
+/// command).
+pub const FORMAT_VERSION: u16 = 2;
+/// The oldest layout version this crate reads.
+pub const OLDEST_FORMAT_VERSION: u16 = 1;
 /// Most dense layers one network may have (the runtime's fixed capacity).
 pub const MAX_LAYERS: usize = 8;
 /// Widest layer input or output the runtime's scratch buffers hold.
@@ -169,6 +173,8 @@ pub struct Provenance<'a> {
     pub steps: u64,
     /// `git describe` of the trainer.
     pub git_revision: &'a str,
+    /// The command that trained it (format version 2; empty in older files).
+    pub command: &'a str,
 }
 
 /// The runtime's action refinement (the paper's Figure 3):

@@ -6,7 +6,7 @@ use core::fmt;
 use serde::de::{self, DeserializeSeed, SeqAccess, Visitor};
 
 use crate::{
-    Header, LayerShape, Role, CRC, CRC_LEN, FORMAT_VERSION, MAGIC, MAX_LAYERS, MAX_REFINE_STEPS,
+    Header, LayerShape, Role, CRC, CRC_LEN, FORMAT_VERSION, MAGIC, MAX_LAYERS, MAX_REFINE_STEPS, OLDEST_FORMAT_VERSION,
     MAX_WIDTH, PREFIX_LEN, WeightLayout,
 };
 
@@ -96,7 +96,7 @@ impl fmt::Display for LoadError {
             Corrupted => f.write_str("model file corrupted (CRC-32 mismatch)"),
             UnsupportedVersion(v) => write!(
                 f,
-                "model file format version {v}, this build reads {FORMAT_VERSION}"
+                "model file format version {v}, this build reads {OLDEST_FORMAT_VERSION} to {FORMAT_VERSION}"
             ),
             Malformed => f.write_str("model file fields cannot be decoded"),
             TooManyLayers { role, layers } => write!(
@@ -279,6 +279,36 @@ impl State<'_, '_> {
 
 type Networks = [Option<LoadedNetwork>; 3];
 
+/// The header of format version 1: a provenance without the command.
+#[derive(serde::Deserialize)]
+struct HeaderV1<'a> {
+    obs_spec_version: u16,
+    algorithm: crate::Algorithm,
+    #[serde(borrow)]
+    provenance: ProvenanceV1<'a>,
+    refinement: crate::Refinement,
+}
+
+#[derive(serde::Deserialize)]
+struct ProvenanceV1<'a> {
+    track: &'a str,
+    seed: u64,
+    steps: u64,
+    git_revision: &'a str,
+}
+
+impl<'a> From<HeaderV1<'a>> for Header<'a> {
+    fn from(h: HeaderV1<'a>) -> Header<'a> {
+        let p = h.provenance;
+        Header {
+            obs_spec_version: h.obs_spec_version,
+            algorithm: h.algorithm,
+            provenance: crate::Provenance { track: p.track, seed: p.seed, steps: p.steps, git_revision: p.git_revision, command: "" },
+            refinement: h.refinement,
+        }
+    }
+}
+
 struct FileSeed<'x, 's, 'w> {
     state: &'x mut State<'s, 'w>,
 }
@@ -301,10 +331,11 @@ impl<'de> Visitor<'de> for FileSeed<'_, '_, '_> {
         seq.next_element::<[u8; 8]>()?.ok_or_else(|| malformed(self.state))?;
         seq.next_element::<[u8; 4]>()?.ok_or_else(|| malformed(self.state))?;
         let version: u16 = seq.next_element()?.ok_or_else(|| malformed(self.state))?;
-        if version != FORMAT_VERSION {
-            return Err(self.state.fail(LoadError::UnsupportedVersion(version)));
-        }
-        let header: Header<'de> = seq.next_element()?.ok_or_else(|| malformed(self.state))?;
+        let header: Header<'de> = match version {
+            FORMAT_VERSION => seq.next_element()?.ok_or_else(|| malformed(self.state))?,
+            OLDEST_FORMAT_VERSION => seq.next_element::<HeaderV1<'de>>()?.ok_or_else(|| malformed(self.state))?.into(),
+            _ => return Err(self.state.fail(LoadError::UnsupportedVersion(version))),
+        };
         let r = header.refinement;
         if r.steps > MAX_REFINE_STEPS || !r.alpha.is_finite() {
             return Err(self.state.fail(LoadError::BadRefinement));

@@ -24,7 +24,7 @@ fn round_trip_keeps_header_shapes_and_weights() {
     let q = Network::random(Role::Q, &[32, 8, 1], Activation::Relu, Activation::Identity, 1);
     let header = Header {
         algorithm: Algorithm::Opgd,
-        provenance: Provenance { track: "g-track-1", seed: 3, steps: 5000, git_revision: "abc" },
+        provenance: Provenance { track: "g-track-1", seed: 3, steps: 5000, git_revision: "abc", command: "trainer train --track g-track-1" },
         refinement: Refinement { steps: 3, alpha: 0.05 },
         ..Header::default()
     };
@@ -216,4 +216,21 @@ fn encode_refuses_what_load_refuses() {
     p.layers[0].weights.clear();
     let model = ModelFile { header: Header::default(), networks: vec![p] };
     assert!(matches!(encode(&model), Err(WriteError::Invalid(LoadError::LengthMismatch { .. }))));
+}
+
+#[test]
+fn a_version_1_file_loads_with_an_empty_command() {
+    // Version 1 is version 2 without the command: an empty command is one
+    // zero byte (its length) right after the git revision.
+    let header = Header { provenance: Provenance { track: "t", seed: 1, steps: 2, git_revision: "rev-v1", command: "" }, ..Header::default() };
+    let bytes = encode(&ModelFile { header, networks: vec![policy()] }).unwrap();
+    let mut body = bytes[..bytes.len() - 4].to_vec();
+    let at = body.windows(6).position(|w| w == b"rev-v1").unwrap() + 6;
+    assert_eq!(body.remove(at), 0, "the command's length");
+    body[12] = 1;
+    let v1 = reseal(body);
+    let mut buf = vec![0.0; 4096];
+    let model = load(&v1, &mut buf).unwrap();
+    assert_eq!(model.header, header);
+    assert_eq!(weights_needed(&v1).unwrap(), weights_needed(&bytes).unwrap());
 }

@@ -156,6 +156,7 @@ fn bench_model() -> (Vec<u8>, String) {
         random_starts: 0.0,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
+        command: String::new(),
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())
 }

@@ -452,7 +452,16 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
         refine_steps: a.refine_steps,
         reward: a.reward,
+        command: command_line(),
     }
+}
+
+/// This process's command line, as the model file's provenance records it
+/// (`trainer` for the program's path).
+fn command_line() -> String {
+    let mut words: Vec<String> = std::env::args().skip(1).collect();
+    words.insert(0, "trainer".into());
+    words.join(" ")
 }
 
 /// `compare` with `jobs` runs at once, each a `trainer train-config` child
@@ -649,6 +658,13 @@ fn run() -> Result<()> {
                     .collect();
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
+                let mut weights = vec![0.0; export::weights_needed(&bytes)?];
+                let header = export::load(&bytes, &mut weights)?.header;
+                let p = header.provenance;
+                println!("{}: {:?}, trained on {} (seed {}, {} steps) at {}", a.model.display(), header.algorithm, p.track, p.seed, p.steps, p.git_revision);
+                if !p.command.is_empty() {
+                    println!("  by: {}", p.command);
+                }
                 println!("{:<16} {:>3} {:>5} {:>9} {:>7} {:>9} {:>8}  lap times", "track", "K", "laps", "best lap", "damage", "off-track", "off at");
                 for (k, r) in &results {
                     let laps: Vec<String> = r.lap_times.iter().map(|t| format!("{t:.3}")).collect();

@@ -131,6 +131,10 @@ pub struct TrainConfig {
     /// gym_torcs reward).
     #[serde(default)]
     pub reward: env::Reward,
+    /// The command line that started the run (the model file's
+    /// provenance; empty when a program built the config).
+    #[serde(default)]
+    pub command: String,
 }
 
 fn one() -> u32 {
@@ -315,7 +319,7 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
     let header = Header {
         obs_spec_version: OBS_SPEC_VERSION,
         algorithm: agent.algorithm(),
-        provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git },
+        provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git, command: &config.command },
         refinement: Refinement { steps: if config.algo == Algo::Opgd { config.refine_steps } else { 0 }, alpha: 0.05 },
     };
     let mut networks = agent.export();
@@ -411,6 +415,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
     let mut replay = Replay::new(config.agent.buffer);
     let mut progress = Progress { rng: config.seed ^ 0xA11CE, episode_seed: config.seed, ..Progress::default() };
+    let mut resumed = config.clone();
     if resume && out.join(CHECKPOINT).exists() {
         let (named, saved, saved_config) = load_checkpoint(out, device)?;
         if saved_config.algo != config.algo || saved_config.track != config.track || saved_config.seed != config.seed {
@@ -421,15 +426,27 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         replay = Replay::load(&named)?;
         progress = saved;
         truncate_metrics(&metrics_path, progress.metrics_rows)?;
-        if saved_config != *config {
-            // Resumed with other settings (a run extended to more steps,
-            // say): config.json says what the run goes on with.
-            write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
+        // The command that started the run stays its provenance; one that
+        // resumed it with other settings (more steps, say) is added, and
+        // config.json says what the run goes on with.
+        let same_settings = TrainConfig { command: saved_config.command.clone(), ..config.clone() } == saved_config;
+        let command = if same_settings || config.command.is_empty() {
+            saved_config.command.clone()
+        } else if saved_config.command.is_empty() {
+            config.command.clone()
+        } else {
+            format!("{}; resumed as {}", saved_config.command, config.command)
+        };
+        resumed = TrainConfig { command, ..config.clone() };
+        if resumed != saved_config {
+            write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(&resumed)?)?;
         }
     } else {
         write_atomic(&metrics_path, format!("{METRICS_HEADER}\n").as_bytes())?;
         write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
     }
+    let config = &resumed;
+    let git = git_revision();
     let mut events = Events::rewrite(out, &crate::metrics::read(&metrics_path)?)?;
 
     let mut env = make_env(config)?;
@@ -442,7 +459,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         progress.imitated = true;
         average.restart(agent.actor());
         if config.eval_every > 0 {
-            keep_if_best(agent.as_ref(), &average, config, &mut progress, 0, out)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, 0, out, &git)?;
         }
     }
     let repeat = config.rules().action_repeat;
@@ -550,7 +567,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         bar.position(progress.step);
         if config.eval_every > 0 && progress.step % config.eval_every == 0 {
             let ticks = progress.ticks + env.ticks() as u64;
-            keep_if_best(agent.as_ref(), &average, config, &mut progress, ticks, out)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, ticks, out, &git)?;
         }
         if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
             metrics.flush()?;
@@ -561,7 +578,6 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     }
     bar.finish();
     let model = out.join("policy.model");
-    let git = git_revision();
     write_atomic(&model, &model_file(agent.as_ref(), average.policy(agent.actor()), config, progress.step, &git)?)?;
     if average.is_averaging() {
         // The actor as it ended, for comparison with the average.
@@ -667,9 +683,10 @@ impl Tour {
 
 /// Drives 2 laps of every training track with the runtime and keeps the
 /// model as `best.model` when it beats the best so far ([`Tour::score`]).
-fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
+#[allow(clippy::too_many_arguments)]
+fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path, git: &str) -> Result<()> {
     let drive = |policy: &Mlp| -> Result<(Vec<u8>, Tour)> {
-        let bytes = model_file(agent, policy, config, progress.step, "eval")?;
+        let bytes = model_file(agent, policy, config, progress.step, git)?;
         let tour = Tour::drive(&bytes, &config.tracks())?;
         Ok((bytes, tour))
     };

@@ -68,6 +68,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         random_starts: 0.0,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
+        command: String::new(),
     }
 }
 
@@ -601,12 +602,15 @@ fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
 fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     let dir = run_dir("tracks");
     let tracks = "opgd-oval,opgd-speedway";
-    let config = TrainConfig { track: tracks.into(), eval_every: 300, reward: trainer::env::Reward::Progress, ..small(Algo::Opgd, 600) };
+    let command = format!("trainer train --track {tracks} --reward progress");
+    let config = TrainConfig { track: tracks.into(), eval_every: 300, reward: trainer::env::Reward::Progress, command: command.clone(), ..small(Algo::Opgd, 600) };
     let outcome = train(&config, &dir, false, Device::Cpu, true).unwrap();
     let bytes = read(&outcome.model);
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
     assert_eq!(model.header.provenance.track, tracks, "the file names every track it trained on");
+    assert_eq!(model.header.provenance.command, command);
+    assert_eq!(model.header.provenance.git_revision, trainer::train::git_revision());
     let evals = std::fs::read_to_string(dir.join("evals.csv")).unwrap();
     assert_eq!(evals.lines().count(), 3, "a header and 2 evaluations: {evals}");
     assert!(dir.join("best.model").exists());
