@@ -869,9 +869,21 @@ impl Car {
         // Downforce per axle (positive = pushing down).
         let down = [-(lift[0] + wing_fz[0]), -(lift[1] + wing_fz[1])];
 
+        // The road's slope under the car: gravity presses it into the road
+        // by its cosines and pulls it downhill and down the banking in the
+        // road's plane (a flat road: exactly the flat car).
+        let seg = &track.segments[self.track_pos.segment];
+        let (grade, bank) = seg.slope_at(self.track_pos.along);
+        let (g_along, g_left) = (-G * grade.sin(), -G * bank.sin() * grade.cos());
+        let (ch, sh) = {
+            let h = seg.heading_at(self.track_pos.along);
+            (h.cos(), h.sin())
+        };
+        let downhill = [g_along * ch - g_left * sh, g_along * sh + g_left * ch];
+
         // Loads: static weight, fuel, downforce, quasi-static transfer.
         let m = p.mass + self.fuel;
-        let weight = m * G;
+        let weight = m * G * grade.cos() * bank.cos();
         let static_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
         // No more load moves than the axle it leaves carries: beyond that the
         // car would tip over, and the extra load feeds the tyre forces that
@@ -1005,7 +1017,7 @@ impl Car {
             fy_tot -= roll * v[1] / speed;
         }
         let (cy, sy) = yaw_cs;
-        let acc = [(fx_body * cy - fy_tot * sy) / m, (fx_body * sy + fy_tot * cy) / m];
+        let acc = [(fx_body * cy - fy_tot * sy) / m + downhill[0], (fx_body * sy + fy_tot * cy) / m + downhill[1]];
         self.vel[0] += acc[0] * DT;
         self.vel[1] += acc[1] * DT;
         self.yaw_rate = (self.yaw_rate + mz / p.izz * DT).clamp(-9.0, 9.0);

@@ -1,6 +1,6 @@
 //! Reading TORCS track XML into sub-segments (the rules of track4.cpp's
-//! `CreateSegRing`: widths, profil steps, spirals; elevation and banking are
-//! read by TORCS but this simulator's model is flat).
+//! `CreateSegRing`: widths, profil steps, spirals, and the road's heights:
+//! elevation, banking and their spline profiles).
 
 use std::{
     fmt,
@@ -186,6 +186,7 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
     let mut sides = [side_init("Left Side")?, side_init("Right Side")?];
 
     let mut segments: Vec<Segment> = Vec::new();
+    let mut heights = Heights::default();
     let (mut x, mut y, mut heading) = (0.0f64, 0.0f64, 0.0f64);
     let mut total = 0.0;
     for seg in &list.sections {
@@ -229,6 +230,7 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
             return Err(params.error(&at, format!("its length, {length} m, is outside {SEGMENT_LENGTH:?}")));
         }
         let steps = profil_steps(params, seg, &at, length, global_step)?;
+        let profile = heights.segment(params, seg, &at, length, width)?;
         let name: Arc<str> = seg.name.as_str().into();
         let main_surface = surface(params, &material)?;
         let side_values = [
@@ -253,7 +255,9 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
             }
         }
         let mut r = radius;
-        for _ in 0..steps {
+        let mut z_start = [profile.z[0], profile.z[1]];
+        for step in 0..steps {
+            let z_end = profile.at((step + 1) as f64 / steps as f64);
             let sub_arc = match kind {
                 Kind::Straight => 0.0,
                 _ if dradius != 0.0 => cur_length / r,
@@ -280,7 +284,9 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
                 center,
                 surface: main_surface,
                 sides: side_values,
+                z: [z_start[0], z_start[1], z_end[0], z_end[1]],
             };
+            z_start = z_end;
             let end = s.world(sub_length, 0.0);
             heading = s.heading_at(sub_length);
             x = end[0];
@@ -308,6 +314,93 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
     let name = header.and_then(|h| h.str("name")).unwrap_or(&root.name).to_string();
     let category = header.and_then(|h| h.str("category")).unwrap_or("road").to_string();
     Ok(Track::new(name, category, segments, grid(params)?))
+}
+
+/// Heights carried from segment to segment (track4.cpp): each starts where
+/// the last ended, at its left and right edges, with the last's end tangents.
+#[derive(Clone, Copy, Debug, Default)]
+struct Heights {
+    /// End heights of the last segment: left, right, m.
+    end: [f64; 2],
+    /// Its end tangents (slopes): left, right.
+    end_tangent: [f64; 2],
+    /// A `grade` once given holds for the segments after it.
+    grade: Option<f64>,
+}
+
+/// One XML segment's profile: corner heights and the tangents of its
+/// cubic (Hermite) spline along each edge.
+struct Profile {
+    /// Start left, start right, end left, end right, m.
+    z: [f64; 4],
+    /// Tangents times the length: start left, start right, end left, end right.
+    tangent: [f64; 4],
+}
+
+impl Profile {
+    /// Left and right heights at the fraction `t` of the segment.
+    fn at(&self, t: f64) -> [f64; 2] {
+        let (t2, t3) = (t * t, t * t * t);
+        let (h00, h01, h10, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, -2.0 * t3 + 3.0 * t2, t3 - 2.0 * t2 + t, t3 - t2);
+        let side = |i: usize| h00 * self.z[i] + h01 * self.z[i + 2] + h10 * self.tangent[i] + h11 * self.tangent[i + 2];
+        [side(0), side(1)]
+    }
+}
+
+const HEIGHT: RangeInclusive<f64> = -10_000.0..=10_000.0;
+const TANGENT: RangeInclusive<f64> = -100.0..=100.0;
+const BANKING: RangeInclusive<f64> = -1.5..=1.5;
+
+impl Heights {
+    /// The profile of the segment `seg` of `length` m on a track `width` m wide.
+    fn segment(&mut self, params: &Params, seg: &Section, at: &str, length: f64, width: f64) -> Result<Profile, ParamsError> {
+        let num = |name: &str, range: RangeInclusive<f64>| params.num_in(seg, at, name, range);
+        let [mut sl, mut sr] = self.end;
+        sl = num("z start left", HEIGHT)?.unwrap_or(sl);
+        sr = num("z start right", HEIGHT)?.unwrap_or(sr);
+        let mut el = num("z end left", HEIGHT)?.unwrap_or(self.end[0]);
+        let mut er = num("z end right", HEIGHT)?.unwrap_or(self.end[1]);
+        self.grade = num("grade", TANGENT)?.or(self.grade);
+        let zs = match num("z start", HEIGHT)? {
+            Some(z) => z,
+            None => (sl + sr) / 2.0,
+        };
+        if num("z start", HEIGHT)?.is_some() {
+            (sl, sr) = (zs, zs);
+        }
+        let ze = match (num("z end", HEIGHT)?, self.grade) {
+            (Some(z), _) => {
+                (el, er) = (z, z);
+                z
+            }
+            (None, Some(grade)) => zs + length * grade,
+            (None, None) => (el + er) / 2.0,
+        };
+        let bank_start = num("banking start", BANKING)?.unwrap_or((sl - sr).atan2(width));
+        let bank_end = num("banking end", BANKING)?.unwrap_or((el - er).atan2(width));
+        let (ds, de) = (bank_start.tan() * width / 2.0, bank_end.tan() * width / 2.0);
+        let z = [zs + ds, zs - ds, ze + de, ze - de];
+        let [mut tsl, mut tsr] = self.end_tangent;
+        let [mut tel, mut ter] = self.end_tangent;
+        if seg.str("profil") == Some("linear") {
+            (tsl, tel) = ((z[2] - z[0]) / length, (z[2] - z[0]) / length);
+            (tsr, ter) = ((z[3] - z[1]) / length, (z[3] - z[1]) / length);
+        } else {
+            tsl = num("profil start tangent left", TANGENT)?.unwrap_or(tsl);
+            tel = num("profil end tangent left", TANGENT)?.unwrap_or(tel);
+            tsr = num("profil start tangent right", TANGENT)?.unwrap_or(tsr);
+            ter = num("profil end tangent right", TANGENT)?.unwrap_or(ter);
+            if let Some(t) = num("profil start tangent", TANGENT)? {
+                (tsl, tsr) = (t, t);
+            }
+            if let Some(t) = num("profil end tangent", TANGENT)? {
+                (tel, ter) = (t, t);
+            }
+        }
+        self.end = [z[2], z[3]];
+        self.end_tangent = [tel, ter];
+        Ok(Profile { z, tangent: [tsl * length, tsr * length, tel * length, ter * length] })
+    }
 }
 
 fn profil_steps(params: &Params, seg: &Section, at: &str, length: f64, global_step: f64) -> Result<usize, ParamsError> {

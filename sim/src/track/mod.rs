@@ -96,6 +96,9 @@ pub struct Segment {
     pub surface: Surface,
     /// Strips beside it: left, right.
     pub sides: [Side; 2],
+    /// Road heights at its corners, m: start left, start right, end left,
+    /// end right (track4.cpp's `vertex[..].z`; a flat track is all 0).
+    pub z: [f64; 4],
 }
 
 /// A point in track coordinates.
@@ -167,6 +170,18 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 impl Segment {
+    /// The road's slope `along` metres in: (grade, banking), rad. Grade is
+    /// positive uphill; banking positive when the left edge is higher
+    /// (TORCS's sign). The road is a plane across its width and changes
+    /// linearly along the sub-segment, as TORCS's are.
+    pub fn slope_at(&self, along: f64) -> (f64, f64) {
+        let [sl, sr, el, er] = self.z;
+        let f = (along / self.length).clamp(0.0, 1.0);
+        let (left, right) = (sl + f * (el - sl), sr + f * (er - sr));
+        let grade = ((el + er) - (sl + sr)) / 2.0 / self.length;
+        (grade.atan(), (left - right).atan2(self.width))
+    }
+
     fn left_normal(heading: f64) -> [f64; 2] {
         [-heading.sin(), heading.cos()]
     }
