@@ -97,3 +97,21 @@ fn built_in_driver_laps_g_track_1() {
         assert!(row.contains("\"laps\": 1,"), "{car} completes the lap: {row}");
     }
 }
+
+#[test]
+fn grid_back_starts_the_scr_car_behind_the_robots() {
+    if !torcs::available("grid_back_starts_the_scr_car_behind_the_robots") {
+        return;
+    }
+    let out = torcs::race(&["--track", "g-track-1", "--laps", "1", "--port", "3121", "--opponents", "berniw", "--grid", "back", "--keep", "--json"]);
+    assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let home = stderr.lines().find_map(|l| l.strip_prefix("kept ")).unwrap_or_else(|| panic!("kept HOME in {stderr}"));
+    let xml = std::fs::read_to_string(std::path::Path::new(home).join("race.xml")).unwrap();
+    let _ = std::fs::remove_dir_all(home);
+    // The drivers list is the grid: berniw first (pole), the SCR car second.
+    let (berniw, scr) = (xml.find("val=\"berniw\"").expect("berniw"), xml.find("val=\"scr\"").expect("scr"));
+    assert!(berniw < scr, "{xml}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("\"module\": \"scr\"") && text.contains("\"module\": \"berniw\""), "{text}");
+}
