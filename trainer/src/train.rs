@@ -327,15 +327,10 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
     Ok(export::encode(&ModelFile { header, networks })?)
 }
 
-/// `git describe` of the working tree, or `unknown`.
+/// `git describe` of the code this trainer was built from (`build.rs`), or
+/// `unknown` outside a git checkout.
 pub fn git_revision() -> String {
-    std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    env!("TRAINER_GIT_REVISION").to_string()
 }
 
 /// Writes bytes to `path` atomically (temporary file, fsync, rename).
