@@ -441,7 +441,6 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         write_atomic(&out.join("config.json"), &serde_json::to_vec_pretty(config)?)?;
     }
     let config = &resumed;
-    let git = git_revision();
     let mut events = Events::rewrite(out, &crate::metrics::read(&metrics_path)?)?;
 
     let mut env = make_env(config)?;
@@ -454,7 +453,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         progress.imitated = true;
         average.restart(agent.actor());
         if config.eval_every > 0 {
-            keep_if_best(agent.as_ref(), &average, config, &mut progress, 0, out, &git)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, 0, out)?;
         }
     }
     let repeat = config.rules().action_repeat;
@@ -562,7 +561,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         bar.position(progress.step);
         if config.eval_every > 0 && progress.step % config.eval_every == 0 {
             let ticks = progress.ticks + env.ticks() as u64;
-            keep_if_best(agent.as_ref(), &average, config, &mut progress, ticks, out, &git)?;
+            keep_if_best(agent.as_ref(), &average, config, &mut progress, ticks, out)?;
         }
         if progress.step % config.checkpoint_every == 0 || progress.step == config.steps {
             metrics.flush()?;
@@ -573,10 +572,10 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     }
     bar.finish();
     let model = out.join("policy.model");
-    write_atomic(&model, &model_file(agent.as_ref(), average.policy(agent.actor()), config, progress.step, &git)?)?;
+    write_atomic(&model, &model_file(agent.as_ref(), average.policy(agent.actor()), config, progress.step, &git_revision())?)?;
     if average.is_averaging() {
         // The actor as it ended, for comparison with the average.
-        write_atomic(&out.join("actor.model"), &model_file(agent.as_ref(), agent.actor(), config, progress.step, &git)?)?;
+        write_atomic(&out.join("actor.model"), &model_file(agent.as_ref(), agent.actor(), config, progress.step, &git_revision())?)?;
     }
     // The run is complete without its picture: a missing font only warns.
     let title = format!("{} on {}", format!("{:?}", config.algo).to_uppercase(), config.track);
@@ -678,10 +677,9 @@ impl Tour {
 
 /// Drives 2 laps of every training track with the runtime and keeps the
 /// model as `best.model` when it beats the best so far ([`Tour::score`]).
-#[allow(clippy::too_many_arguments)]
-fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path, git: &str) -> Result<()> {
+fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
     let drive = |policy: &Mlp| -> Result<(Vec<u8>, Tour)> {
-        let bytes = model_file(agent, policy, config, progress.step, git)?;
+        let bytes = model_file(agent, policy, config, progress.step, &git_revision())?;
         let tour = Tour::drive(&bytes, &config.tracks())?;
         Ok((bytes, tour))
     };

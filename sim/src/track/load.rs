@@ -361,13 +361,10 @@ impl Heights {
         let mut el = num("z end left", HEIGHT)?.unwrap_or(self.end[0]);
         let mut er = num("z end right", HEIGHT)?.unwrap_or(self.end[1]);
         self.grade = num("grade", TANGENT)?.or(self.grade);
-        let zs = match num("z start", HEIGHT)? {
-            Some(z) => z,
-            None => (sl + sr) / 2.0,
-        };
-        if num("z start", HEIGHT)?.is_some() {
-            (sl, sr) = (zs, zs);
+        if let Some(z) = num("z start", HEIGHT)? {
+            (sl, sr) = (z, z);
         }
+        let zs = (sl + sr) / 2.0;
         let ze = match (num("z end", HEIGHT)?, self.grade) {
             (Some(z), _) => {
                 (el, er) = (z, z);
