@@ -154,6 +154,7 @@ fn bench_model() -> (Vec<u8>, String) {
         eval_every: 0,
         policy_average: 0.0,
         random_starts: 0.0,
+        random_starts_end: 1.0,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         command: String::new(),

@@ -143,6 +143,10 @@ pub trait Env {
     fn ticks(&self) -> u32;
     /// The sensors behind the current observation.
     fn sensors(&self) -> Sensors;
+    /// The exploring-start fraction of the episodes reset from now on
+    /// ([`Rules::random_starts`], scheduled by the trainer). An SCR server
+    /// always starts on the grid; its fraction is 0 and stays 0.
+    fn set_random_starts(&mut self, fraction: f64);
 
     /// One decision: `action` held for up to `ticks` ticks (fewer when the
     /// episode ends), the rewards summed.
@@ -304,6 +308,10 @@ impl Env for SimEnv {
     fn sensors(&self) -> Sensors {
         self.sensors
     }
+
+    fn set_random_starts(&mut self, fraction: f64) {
+        self.episode.rules.random_starts = fraction;
+    }
 }
 
 /// Any SCR server over UDP (TORCS's SCR robot or `sim serve`), through the
@@ -409,6 +417,11 @@ impl Env for ScrEnv {
 
     fn sensors(&self) -> Sensors {
         self.sensors
+    }
+
+    fn set_random_starts(&mut self, fraction: f64) {
+        // `connect` refused a positive fraction, and the schedule only scales it.
+        debug_assert_eq!(fraction, 0.0, "an SCR server always starts on the grid");
     }
 }
 

@@ -240,6 +240,11 @@ struct TrainArgs {
     /// the simulator; an SCR server always starts on the grid: 0].
     #[arg(long, value_parser = rate)]
     random_starts: Option<f64>,
+    /// Exploring starts fall linearly from --random-starts at step 0 to
+    /// this fraction of it at the last step (1: constant; 0: the run ends
+    /// on grid starts only, the start every evaluation drives).
+    #[arg(long, default_value_t = 1.0, value_parser = rate)]
+    random_starts_end: f64,
     /// OPGD: action refinement steps K through f_grad written into the
     /// model file (the runtime refines each action K times; evaluations
     /// drive with it). Measured from scratch: K = 1 drove clean final
@@ -450,6 +455,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         eval_every: a.eval_every,
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
+        random_starts_end: a.random_starts_end,
         refine_steps: a.refine_steps,
         reward: a.reward,
         command: command_line(),

@@ -122,6 +122,11 @@ pub struct TrainConfig {
     /// (`env::Rules::random_starts`).
     #[serde(default)]
     pub random_starts: f64,
+    /// The exploring-start fraction falls linearly from `random_starts` at
+    /// step 0 to this fraction of it at the last step (1: constant), so the
+    /// end of a run practises the grid start that every evaluation drives.
+    #[serde(default = "constant")]
+    pub random_starts_end: f64,
     /// OPGD: action refinement steps K through f_grad that the exported
     /// model file asks the runtime for (the paper's Figure 3; evaluations
     /// during training drive with it too). Ignored without f_grad.
@@ -167,6 +172,13 @@ impl TrainConfig {
     /// commas (a generalist).
     pub fn tracks(&self) -> Vec<&str> {
         self.track.split(',').map(str::trim).filter(|t| !t.is_empty()).collect()
+    }
+
+    /// The exploring-start fraction of an episode that begins at `step`
+    /// (see `random_starts_end`).
+    pub fn random_starts_at(&self, step: u64) -> f64 {
+        let done = (step as f64 / self.steps.max(1) as f64).min(1.0);
+        self.random_starts * (1.0 - done * (1.0 - self.random_starts_end))
     }
 
     /// The actor's learning rate at `step` (see `actor_lr_end`).
@@ -457,6 +469,8 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         }
     }
     let repeat = config.rules().action_repeat;
+    // The interrupted episode restarts as it began, at the step it began.
+    env.set_random_starts(config.random_starts_at(progress.step - progress.episode_actions.len() as u64));
     let mut obs = env.reset(progress.episode_seed)?;
     // The episode so far, for the critic's diagnostic at its end (rebuilt,
     // not checkpointed: replaying the interrupted episode's actions restores
@@ -556,6 +570,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             progress.episode_updates = 0;
             progress.brake_pulse = BrakePulse::default();
             trace = EpisodeTrace::default();
+            env.set_random_starts(config.random_starts_at(progress.step));
             obs = env.reset(progress.episode_seed)?;
         }
         bar.position(progress.step);

@@ -114,6 +114,12 @@ fn exploring_starts_put_the_car_anywhere_at_speed_by_the_seed_alone() {
     assert!(all.iter().any(|&(_, v)| v > 150.0), "{all:?}");
     // The same seed, the same start (so resuming a run replays it exactly).
     assert_eq!(all, starts(1.0));
+    // The trainer's schedule lowers the fraction between episodes: the
+    // same environment then starts on the grid.
+    let mut env = env(Rules { random_starts: 1.0, ..Rules::DDPG_KERAS_TORCS });
+    env.set_random_starts(0.0);
+    env.reset(3).unwrap();
+    assert!(env.sensors().speed_x.abs() < 1.0, "on the grid once the fraction is 0");
 }
 
 #[test]

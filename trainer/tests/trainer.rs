@@ -66,6 +66,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         eval_every: 0,
         policy_average: 0.0,
         random_starts: 0.0,
+        random_starts_end: 1.0,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         command: String::new(),
@@ -508,14 +509,25 @@ fn compare_killed_leaves_no_training_process_behind() {
 }
 
 #[test]
-fn the_actor_learning_rate_falls_linearly_to_its_end_fraction() {
-    let config = TrainConfig { steps: 1100, learning_starts: 100, actor_lr_end: 0.1, ..small(Algo::Opgd, 0) };
+fn the_actor_rate_and_exploring_starts_fall_linearly_to_their_end_fractions() {
+    let config = TrainConfig {
+        steps: 1100,
+        learning_starts: 100,
+        actor_lr_end: 0.1,
+        random_starts: 0.8,
+        random_starts_end: 0.0,
+        ..small(Algo::Opgd, 0)
+    };
     let lr = |step| config.actor_lr(step) / config.agent.lr_actor;
-    for (step, want) in [(0, 1.0), (100, 1.0), (600, 0.55), (1100, 0.1), (5000, 0.1)] {
-        assert!((lr(step) - want).abs() < 1e-12, "step {step}: {} != {want}", lr(step));
+    // The rate falls from the first update; exploring starts from step 0.
+    for (step, want_lr, want_starts) in [(0, 1.0, 0.8), (100, 1.0, 0.8 * 1000.0 / 1100.0), (600, 0.55, 0.8 * 500.0 / 1100.0), (1100, 0.1, 0.0), (5000, 0.1, 0.0)] {
+        assert!((lr(step) - want_lr).abs() < 1e-12, "step {step}: {} != {want_lr}", lr(step));
+        let starts = config.random_starts_at(step);
+        assert!((starts - want_starts).abs() < 1e-12, "step {step}: {starts} != {want_starts}");
     }
-    let constant = TrainConfig { actor_lr_end: 1.0, ..config.clone() };
+    let constant = TrainConfig { actor_lr_end: 1.0, random_starts_end: 1.0, ..config.clone() };
     assert_eq!(constant.actor_lr(900), constant.agent.lr_actor);
+    assert_eq!(constant.random_starts_at(900), 0.8);
 }
 
 /// A checkpoint's tensors, its metadata without the wall time.
@@ -536,8 +548,17 @@ fn checkpoint_without_wall_time(run: &Path) -> (Vec<(String, Tensor)>, serde_jso
 #[test]
 fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
     let kills: usize = std::env::var("OPGD_KILLS").ok().and_then(|k| k.parse().ok()).unwrap_or(4);
-    // With the exported policy an average of the actor: its state resumes too.
-    let config = TrainConfig { checkpoint_every: 10, eval_every: 500, policy_average: 0.01, ..small(Algo::Opgd, 1500) };
+    // With the exported policy an average of the actor: its state resumes
+    // too; and exploring starts falling to none: an interrupted episode
+    // restarts with the fraction of the step it began at.
+    let config = TrainConfig {
+        checkpoint_every: 10,
+        eval_every: 500,
+        policy_average: 0.01,
+        random_starts: 0.8,
+        random_starts_end: 0.0,
+        ..small(Algo::Opgd, 1500)
+    };
     let (whole, killed) = (run_dir("kill-whole"), run_dir("kill-killed"));
     let file = run_dir("kill-config.json");
     std::fs::write(&file, serde_json::to_vec(&config).unwrap()).unwrap();
