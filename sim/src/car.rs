@@ -12,11 +12,12 @@
 //! height, lateral by roll centres); the road's bumps (a surface's
 //! `roughness`) loading each wheel's spring and damper; brakes that lock;
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
-//! resistance; barrier collisions with damage.
+//! resistance and the yaw damping it gives; the road's grade and banking
+//! (weight by their cosines, gravity downhill); barrier collisions with
+//! damage.
 //! Dropped: the body's heave, pitch and roll states and the wheels' mass
-//! (loads are quasi-static), elevation and banking (the tracks are flat
-//! here), car-to-car SOLID contact (see `session` for the simple contact
-//! model).
+//! (loads are quasi-static), so no `speedZ`; car-to-car SOLID contact (see
+//! `session` for the simple contact model).
 
 use std::{f64::consts::PI, ops::RangeInclusive};
 
@@ -1020,7 +1021,14 @@ impl Car {
         let acc = [(fx_body * cy - fy_tot * sy) / m + downhill[0], (fx_body * sy + fy_tot * cy) / m + downhill[1]];
         self.vel[0] += acc[0] * DT;
         self.vel[1] += acc[1] * DT;
-        self.yaw_rate = (self.yaw_rate + mz / p.izz * DT).clamp(-9.0, 9.0);
+        // Rolling resistance also damps the yaw (car.cpp): a moment of the
+        // summed resistance times half the wheelbase, and TORCS compares the
+        // deceleration it gives (rad/s^2) with the yaw rate itself (rad/s), so
+        // below that rate the moment takes the whole rate away per second. On
+        // g-track-1's asphalt (0.02) it is ~0.3 rad/s^2: it holds a drift in.
+        let damping = rolling * p.wheelbase / 2.0;
+        let yaw_damping = if damping / p.izz > self.yaw_rate.abs() { self.yaw_rate * p.izz } else { self.yaw_rate.signum() * damping };
+        self.yaw_rate = (self.yaw_rate + (mz - yaw_damping) / p.izz * DT).clamp(-9.0, 9.0);
         self.pos[0] += self.vel[0] * DT;
         self.pos[1] += self.vel[1] * DT;
         self.yaw = wrap_angle(self.yaw + self.yaw_rate * DT);

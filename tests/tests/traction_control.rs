@@ -8,16 +8,17 @@ use tests::{
     traction::{drive_sim, drive_torcs, lap_times},
 };
 
-/// Both laps within 1 %. Measured (2 laps): g-track-1 -0.73 / +0.28 %,
-/// e-track-4 -0.14 / -0.02 %. forza is left out: +0.15 / +1.83 %, lap 2's
-/// gap arising in a run onto the grass (0.2 m bumps, friction 0.4) that the
-/// simulator drives wider.
+/// Both laps within 1 % on the three tracks of issue 14's table. Measured
+/// (2 laps): g-track-1 -0.11 / +0.36 %, e-track-4 -0.20 / -0.08 %, forza
+/// +0.09 / +0.35 % (forza's lap 2 was +1.99 % before the rolling
+/// resistance's yaw damping: a run onto the grass, whose rolling
+/// resistance is ten times the asphalt's, that the simulator took wider).
 #[test]
 fn traction_control_laps_within_one_percent_of_torcs() {
     if !torcs::available("traction_control_laps_within_one_percent_of_torcs") {
         return;
     }
-    for (k, track) in ["g-track-1", "e-track-4"].into_iter().enumerate() {
+    for (k, track) in ["g-track-1", "e-track-4", "forza"].into_iter().enumerate() {
         let real = lap_times(&drive_torcs(track, 2, 3601 + k as u16));
         let ours = lap_times(&drive_sim(track, 2));
         eprintln!("{track}: TORCS {real:?}, simulator {ours:?}");
