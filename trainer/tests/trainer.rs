@@ -549,8 +549,8 @@ fn checkpoint_without_wall_time(run: &Path) -> (Vec<(String, Tensor)>, serde_jso
 fn a_run_killed_at_random_and_resumed_ends_as_an_uninterrupted_one() {
     let kills: usize = std::env::var("OPGD_KILLS").ok().and_then(|k| k.parse().ok()).unwrap_or(4);
     // With the exported policy an average of the actor: its state resumes
-    // too; and exploring starts falling to none: an interrupted episode
-    // restarts with the fraction of the step it began at.
+    // too; and with exploring starts falling to none, whose schedule
+    // resumes with the run.
     let config = TrainConfig {
         checkpoint_every: 10,
         eval_every: 500,
