@@ -177,16 +177,21 @@ impl TrainConfig {
     /// The exploring-start fraction of an episode that begins at `step`
     /// (see `random_starts_end`).
     pub fn random_starts_at(&self, step: u64) -> f64 {
-        let done = (step as f64 / self.steps.max(1) as f64).min(1.0);
-        self.random_starts * (1.0 - done * (1.0 - self.random_starts_end))
+        self.random_starts * linear_fall(step, 0, self.steps, self.random_starts_end)
     }
 
     /// The actor's learning rate at `step` (see `actor_lr_end`).
     pub fn actor_lr(&self, step: u64) -> f64 {
-        let span = self.steps.saturating_sub(self.learning_starts).max(1) as f64;
-        let done = (step.saturating_sub(self.learning_starts) as f64 / span).min(1.0);
-        self.agent.lr_actor * (1.0 - done * (1.0 - self.actor_lr_end))
+        self.agent.lr_actor * linear_fall(step, self.learning_starts, self.steps, self.actor_lr_end)
     }
+}
+
+/// A schedule's factor at `step`: 1 until `from`, falling linearly to `end`
+/// at `to`, and `end` after it.
+fn linear_fall(step: u64, from: u64, to: u64, end: f64) -> f64 {
+    let span = to.saturating_sub(from).max(1) as f64;
+    let done = (step.saturating_sub(from) as f64 / span).min(1.0);
+    1.0 - done * (1.0 - end)
 }
 
 /// What a run ends with.
