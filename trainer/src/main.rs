@@ -7,7 +7,7 @@ use clap::{parser::ValueSource, ArgMatches, CommandFactory, FromArgMatches, Pars
 use tch::Device;
 use trainer::{
     agent::{ActorGradient, AgentConfig},
-    eval::{evaluate, EvalResult},
+    eval::{evaluate_held, EvalResult},
     noise::Noise,
     train::{train, Algo, TrainConfig},
 };
@@ -48,6 +48,29 @@ enum Command {
     Train(TrainArgs),
     /// Drive an exported model with the runtime on one or more tracks.
     Eval(EvalArgs),
+    /// Drive a run's final policy in training episodes: as the trainer's
+    /// actor acts (no refinement), with the run's episode rules and its
+    /// exploration noise at a fixed epsilon, every episode from the grid.
+    /// Prints the mean return and where episodes ended: what the noise and
+    /// the decision period (--decision-ticks) cost, which the runtime's
+    /// noise-free, every-tick evaluation leaves out.
+    Episodes {
+        /// A run folder trained on the simulator (config.json, policy.model).
+        run: PathBuf,
+        /// Exploration epsilon (the run's schedule ends at 1 - steps x
+        /// --noise-decay: 0.25 with the defaults).
+        #[arg(long, default_value_t = 0.25)]
+        epsilon: f64,
+        /// Episodes to drive.
+        #[arg(long, default_value_t = 20)]
+        episodes: u64,
+        /// Ticks each decision holds its action [default: the run's --action-repeat].
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        decision_ticks: Option<u32>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Train every algorithm on the same budget and seeds; writes OUT/summary.md.
     Compare {
         /// Algorithms, comma-separated.
@@ -377,6 +400,11 @@ struct EvalArgs {
     /// Refinement steps K to compare (the file's default when omitted), comma-separated.
     #[arg(long, value_delimiter = ',')]
     refine: Vec<u32>,
+    /// Hold each decision's steer and pedals for this many ticks (the
+    /// trainer's --action-repeat: how its training episodes drive); 1: a
+    /// decision every tick, as the bot drives.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    decision_ticks: u32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -654,7 +682,7 @@ fn run() -> Result<()> {
             let mut results: Vec<(Option<u32>, EvalResult)> = Vec::new();
             for track in &a.tracks {
                 for k in &ks {
-                    results.push((*k, evaluate(&bytes, track, a.laps, a.max_ticks, *k)?));
+                    results.push((*k, evaluate_held(&bytes, track, a.laps, a.max_ticks, *k, a.decision_ticks)?));
                 }
             }
             if a.json {
@@ -679,6 +707,25 @@ fn run() -> Result<()> {
                     let off_at = r.first_off_m.map_or("-".into(), |m| format!("{m:.0} m"));
                     println!("{:<16} {:>3} {:>5} {:>9} {:>7.0} {:>9} {:>8}  {}", r.track, k, r.laps, best, r.damage, r.off_track_ticks, off_at, laps.join(" "));
                 }
+            }
+            Ok(())
+        }
+        Command::Episodes { run, epsilon, episodes, decision_ticks, json } => {
+            let r = trainer::eval::training_episodes(&run, epsilon, episodes, decision_ticks)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let ended: Vec<String> = r.ended_at_m.iter().map(|m| format!("{m:.0}")).collect();
+                println!(
+                    "{}: {} episodes at epsilon {}, decisions every {} ticks: mean return {:.0}; {} ended on the track's edge, backwards or stalled{}",
+                    run.display(),
+                    r.returns.len(),
+                    r.epsilon,
+                    r.decision_ticks,
+                    r.mean_return(),
+                    ended.len(),
+                    if ended.is_empty() { String::new() } else { format!(" (at {} m)", ended.join(", ")) }
+                );
             }
             Ok(())
         }

@@ -331,6 +331,22 @@ fn every_algorithm_exports_a_model_the_runtime_drives() {
     }
 }
 
+#[test]
+fn a_runs_training_episodes_replay_with_its_rules_and_noise_from_the_grid() {
+    let dir = run_dir("episodes");
+    train(&TrainConfig { action_repeat: 4, ..small(Algo::Ddpg, 300) }, &dir, false, Device::Cpu, true).unwrap();
+    let quiet = trainer::eval::training_episodes(&dir, 0.0, 3, None).unwrap();
+    assert_eq!((quiet.returns.len(), quiet.decision_ticks), (3, 4), "the run's own decision period");
+    // No noise and every episode from the grid: the same episode three times.
+    assert!(quiet.returns.iter().all(|r| r.is_finite() && *r == quiet.returns[0]), "{quiet:?}");
+    let noisy = trainer::eval::training_episodes(&dir, 1.0, 3, Some(1)).unwrap();
+    assert_eq!(noisy.decision_ticks, 1);
+    assert!(noisy.returns.windows(2).any(|w| w[0] != w[1]), "the noise differs per episode: {noisy:?}");
+    assert_eq!(noisy, trainer::eval::training_episodes(&dir, 1.0, 3, Some(1)).unwrap(), "deterministic");
+    let err = trainer::eval::training_episodes(&run_dir("episodes-none"), 0.0, 1, None).unwrap_err();
+    assert!(format!("{err:#}").contains("config.json"), "{err:#}");
+}
+
 /// Width and height of a PNG file (its IHDR chunk).
 fn png_size(path: &Path) -> (u32, u32) {
     let b = read(path);
