@@ -181,7 +181,10 @@ struct TrainArgs {
     #[arg(long, default_value_t = 4000)]
     max_episode_ticks: u32,
     /// Ticks each decision holds its action (1: DDPG-Keras-Torcs, a decision
-    /// every tick); a step of --steps is one decision.
+    /// every tick); a step of --steps is one decision. The runtime and the
+    /// bot decide every tick: the training episodes drive the policy held
+    /// for this many ticks (`trainer episodes` and `eval --decision-ticks`
+    /// measure the difference, docs/RESULTS.md section 4).
     #[arg(long, default_value_t = 4)]
     action_repeat: u32,
     /// Reward of a terminal tick (off the track, backwards, stalled) lowered
