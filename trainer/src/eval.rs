@@ -113,53 +113,6 @@ impl Held {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The built-in controller through `Held` on opgd-oval: the actions sent
-    /// and whether steer and pedals changed from the tick before.
-    fn drive(decision_ticks: u32) -> Vec<(Action, bool)> {
-        let track = Arc::new(Track::load("opgd-oval").unwrap());
-        let mut session = Session::new(SessionConfig::new(track));
-        let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
-        let mut held = Held::new(decision_ticks);
-        let mut s = session.reset(0);
-        let mut last: Option<Action> = None;
-        (0..600)
-            .map(|_| {
-                let a = held.action(&mut driver, &s);
-                s = session.step(&a);
-                let changed = last.is_some_and(|l| (l.steer, l.accel, l.brake) != (a.steer, a.accel, a.brake));
-                last = Some(a);
-                (a, changed)
-            })
-            .collect()
-    }
-
-    #[test]
-    fn held_decisions_change_steer_and_pedals_only_every_n_ticks() {
-        let held = drive(4);
-        let changes: Vec<usize> = held.iter().enumerate().filter(|(_, (_, c))| *c).map(|(t, _)| t).collect();
-        assert!(changes.len() > 20, "the controller steers: {changes:?}");
-        assert!(changes.iter().all(|t| t % 4 == 0), "{changes:?}");
-        // The gear is the driver's, every tick: it shifts between decisions too.
-        let gears: Vec<usize> = held.windows(2).enumerate().filter(|(_, w)| w[0].0.gear != w[1].0.gear).map(|(t, _)| t + 1).collect();
-        assert!(gears.iter().any(|t| t % 4 != 0), "shifts at {gears:?}");
-        // One tick: every action is the driver's own.
-        let every = drive(1);
-        let track = Arc::new(Track::load("opgd-oval").unwrap());
-        let mut session = Session::new(SessionConfig::new(track));
-        let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
-        let mut s = session.reset(0);
-        for (a, _) in every {
-            let own = driver.tick(&s);
-            assert_eq!(a, own);
-            s = session.step(&own);
-        }
-    }
-}
-
 /// What [`training_episodes`] measured.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct EpisodesReport {
@@ -228,4 +181,53 @@ pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, dec
         report.returns.push(ret);
     }
     Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A session on opgd-oval and the built-in controller.
+    fn oval() -> (Session, Driver<'static>) {
+        let track = Arc::new(Track::load("opgd-oval").unwrap());
+        (Session::new(SessionConfig::new(track)), Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() }))
+    }
+
+    /// The built-in controller through `Held` on opgd-oval: the actions sent
+    /// and whether steer and pedals changed from the tick before.
+    fn drive(decision_ticks: u32) -> Vec<(Action, bool)> {
+        let (mut session, mut driver) = oval();
+        let mut held = Held::new(decision_ticks);
+        let mut s = session.reset(0);
+        let mut last: Option<Action> = None;
+        (0..600)
+            .map(|_| {
+                let a = held.action(&mut driver, &s);
+                s = session.step(&a);
+                let changed = last.is_some_and(|l| (l.steer, l.accel, l.brake) != (a.steer, a.accel, a.brake));
+                last = Some(a);
+                (a, changed)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn held_decisions_change_steer_and_pedals_only_every_n_ticks() {
+        let held = drive(4);
+        let changes: Vec<usize> = held.iter().enumerate().filter(|(_, (_, c))| *c).map(|(t, _)| t).collect();
+        assert!(changes.len() > 20, "the controller steers: {changes:?}");
+        assert!(changes.iter().all(|t| t % 4 == 0), "{changes:?}");
+        // The gear is the driver's, every tick: it shifts between decisions too.
+        let gears: Vec<usize> = held.windows(2).enumerate().filter(|(_, w)| w[0].0.gear != w[1].0.gear).map(|(t, _)| t + 1).collect();
+        assert!(gears.iter().any(|t| t % 4 != 0), "shifts at {gears:?}");
+        // One tick: every action is the driver's own.
+        let every = drive(1);
+        let (mut session, mut driver) = oval();
+        let mut s = session.reset(0);
+        for (a, _) in every {
+            let own = driver.tick(&s);
+            assert_eq!(a, own);
+            s = session.step(&own);
+        }
+    }
 }
