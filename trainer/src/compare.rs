@@ -7,7 +7,7 @@ use std::{
     path::{Path, PathBuf},
 };
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use tch::Device;
 
 use crate::{
@@ -315,8 +315,7 @@ pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
     // The order `compare` uses: by algorithm as listed in `Algo`, then seed.
     grid.sort_by_key(|(algo, seed, _)| (*algo as u8, *seed));
     if let Some((_, _, first)) = grid.first() {
-        let text = std::fs::read_to_string(first.join("config.json"))?;
-        let base: TrainConfig = serde_json::from_str(&text).with_context(|| format!("{}: bad config.json", first.display()))?;
+        let base = crate::train::read_run_config(first)?;
         let summaries = grid.iter().map(|(algo, seed, run)| summarize(*algo, *seed, run, &base.track)).collect::<Result<Vec<_>>>()?;
         std::fs::write(dir.join("summary.md"), summary_markdown(&base, &summaries))?;
         written.push(dir.join("summary.md"));

@@ -144,9 +144,7 @@ impl EpisodesReport {
 /// evaluation leaves out.
 pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, decision_ticks: Option<u32>) -> Result<EpisodesReport> {
     use crate::{noise::{BrakePulse, Noise}, train::TrainConfig};
-    let config_path = run.join("config.json");
-    let config: TrainConfig = serde_json::from_slice(&std::fs::read(&config_path).with_context(|| format!("cannot read {}", config_path.display()))?)
-        .with_context(|| format!("{} is not a run's config", config_path.display()))?;
+    let config = crate::train::read_run_config(run)?;
     anyhow::ensure!(config.env == "sim", "{} trained on {}; episodes drive the embedded simulator only", run.display(), config.env);
     let model_path = run.join("policy.model");
     let bytes = std::fs::read(&model_path).with_context(|| format!("cannot read {}", model_path.display()))?;
@@ -157,18 +155,17 @@ pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, dec
         action_repeat: decision_ticks.unwrap_or(config.action_repeat).max(1),
         ..config
     };
-    let rules = config.rules();
     let mut env = crate::train::make_env(&config)?;
     let noise = Noise { start: epsilon, decay: 0.0, floor: 0.0, ..config.noise };
     let mut rng = sim::rng::Rng::new(config.seed ^ 0xE1A5);
     let mut scratch = runtime::policy::Scratch::default();
-    let mut report = EpisodesReport { epsilon, decision_ticks: rules.action_repeat, returns: Vec::new(), ended_at_m: Vec::new() };
+    let mut report = EpisodesReport { epsilon, decision_ticks: config.action_repeat, returns: Vec::new(), ended_at_m: Vec::new() };
     for episode in 0..episodes {
         let mut obs = env.reset(config.seed.wrapping_add(1_000_000 + episode))?;
         let (mut pulse, mut ret) = (BrakePulse::default(), 0.0);
         loop {
             let a = noise.apply(model.policy_action(&obs, &mut scratch), 0, &mut rng, &mut pulse);
-            let step = env.step_for(a, rules.action_repeat)?;
+            let step = env.step_for(a, config.action_repeat)?;
             ret += step.reward as f64;
             obs = step.obs;
             if step.terminated {

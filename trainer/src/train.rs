@@ -391,6 +391,13 @@ pub struct SavedRun {
     pub config: TrainConfig,
 }
 
+/// A run folder's `config.json`: what the run was (or goes on being) trained with.
+pub fn read_run_config(run: &Path) -> Result<TrainConfig> {
+    let path = run.join("config.json");
+    let text = fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: bad config.json", run.display()))
+}
+
 /// Reads a run's checkpoint for inspection.
 pub fn read_checkpoint(run: &Path, device: Device) -> Result<SavedRun> {
     let (named, progress, config) = load_checkpoint(run, device)?;
