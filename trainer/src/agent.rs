@@ -7,6 +7,8 @@ use runtime::obs::{ACTION_DIM, ACTION_HIGH, ACTION_LOW, OBS_DIM};
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
+use sim::rng::Rng;
+
 use crate::{
     nets::{Adam, Mlp},
     replay::Batch,
@@ -39,6 +41,10 @@ pub struct AgentConfig {
     pub td3_noise: [f64; 2],
     /// TD3: actor and target update every this many critic updates (2).
     pub td3_delay: u64,
+    /// DDPG and OPGD: TD3's target policy smoothing (`td3_noise`) in the
+    /// critic's TD target too (TD3 always has it).
+    #[serde(default)]
+    pub target_smoothing: bool,
     /// Critic updates before the actor's first (0 in the papers). After an
     /// imitation warm start the critic must learn the teacher's values
     /// before its gradient may move the actor, or it wrecks the start.
@@ -103,6 +109,7 @@ impl Default for AgentConfig {
             opgd_delta: 0.05,
             td3_noise: [0.2, 0.5],
             td3_delay: 2,
+            target_smoothing: false,
             actor_warmup: 0,
             critics: 1,
             brake_bias: 0.0,
@@ -199,6 +206,74 @@ pub fn clamp_actions(a: &Tensor) -> Tensor {
 pub fn td_target(batch: &Batch, gamma: f64, next_q: &Tensor) -> Tensor {
     &batch.reward + (1.0 - &batch.terminated) * gamma * next_q
 }
+
+/// Target policy smoothing (Fujimoto et al.): clipped Gaussian noise on the
+/// target actor's next actions in the TD target, so that the critic is
+/// fitted over a neighbourhood of the target policy's action instead of at
+/// one point, and the slope the actor climbs is that of a smoother critic.
+#[derive(Debug)]
+pub struct TargetSmoothing {
+    noise: f64,
+    clip: f64,
+    /// The noise comes from this (not torch's generator), so a checkpoint
+    /// holds its state and resuming repeats the same noise.
+    rng: Rng,
+}
+
+impl TargetSmoothing {
+    /// Noise of spread `noise` clipped to `+-clip`, per action component.
+    pub fn new([noise, clip]: [f64; 2]) -> TargetSmoothing {
+        TargetSmoothing { noise, clip, rng: Rng::new(0x7D3) }
+    }
+
+    /// The target actor's actions at `next_obs`, smoothed, within bounds.
+    pub fn next_actions(&mut self, actor_target: &Mlp, next_obs: &Tensor) -> Tensor {
+        let a = tch::no_grad(|| actor_target.forward(next_obs));
+        let shape = a.size();
+        let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
+        let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(a.device());
+        tch::no_grad(|| clamp_actions(&(a + (normals * self.noise).clamp(-self.clip, self.clip))))
+    }
+
+    /// The noise generator's state, for a checkpoint.
+    pub fn rng_state(&self) -> u64 {
+        self.rng.state()
+    }
+
+    /// Restores [`TargetSmoothing::rng_state`].
+    pub fn set_rng_state(&mut self, state: u64) {
+        self.rng = Rng::from_state(state);
+    }
+}
+
+/// The next actions of DDPG's and OPGD's TD target: the target actor's,
+/// smoothed when the configuration asks for it.
+pub fn next_actions(smoothing: &mut Option<TargetSmoothing>, actor_target: &Mlp, next_obs: &Tensor) -> Tensor {
+    match smoothing {
+        Some(s) => s.next_actions(actor_target, next_obs),
+        None => tch::no_grad(|| actor_target.forward(next_obs)),
+    }
+}
+
+/// [`TargetSmoothing`] when `config` asks DDPG or OPGD for it.
+pub fn optional_smoothing(config: &AgentConfig) -> Option<TargetSmoothing> {
+    config.target_smoothing.then(|| TargetSmoothing::new(config.td3_noise))
+}
+
+/// The checkpoint tensor of an optional smoothing's generator (none without).
+pub fn smoothing_named(smoothing: &Option<TargetSmoothing>) -> Vec<(String, Tensor)> {
+    smoothing.iter().map(|s| (SMOOTHING_STATE.to_string(), Tensor::from_slice(&[s.rng_state() as i64]))).collect()
+}
+
+/// Restores [`smoothing_named`].
+pub fn smoothing_load(smoothing: &mut Option<TargetSmoothing>, saved: &[(String, Tensor)]) -> anyhow::Result<()> {
+    if let Some(s) = smoothing {
+        s.set_rng_state(crate::nets::find(saved, SMOOTHING_STATE)?.int64_value(&[0]) as u64);
+    }
+    Ok(())
+}
+
+const SMOOTHING_STATE: &str = "target_smoothing.rng";
 
 /// The critic every algorithm shares (design line 6): one Q network or
 /// several, each with its target network and optimizer, all regressed on

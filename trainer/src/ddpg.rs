@@ -4,14 +4,15 @@
 //! its target networks start from the actions rather than from copies of
 //! the online networks (here `Mlp::copy`).
 //!
-//! Per update: critic on the TD target with target networks; actor along
+//! Per update: critic on the TD target with target networks (optionally
+//! with TD3's target policy smoothing, `target_smoothing`); actor along
 //! dQ/da of the critic itself (`-Q(s, pi(s))`); soft target updates.
 
 use export::{Algorithm, Network, Role};
 use tch::{Device, Tensor};
 
 use crate::{
-    agent::{self, Agent, AgentConfig, Critic, Losses},
+    agent::{self, Agent, AgentConfig, Critic, Losses, TargetSmoothing},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -24,6 +25,7 @@ pub struct Ddpg {
     actor_target: Mlp,
     critic: Critic,
     actor_opt: Adam,
+    smoothing: Option<TargetSmoothing>,
 }
 
 impl Ddpg {
@@ -34,6 +36,7 @@ impl Ddpg {
             actor_target: actor.copy(),
             critic: Critic::new(&config, config.critics, device),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
+            smoothing: agent::optional_smoothing(&config),
             actor,
             config,
         }
@@ -63,7 +66,7 @@ impl Agent for Ddpg {
 
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
-        let next_a = tch::no_grad(|| self.actor_target.forward(&batch.next_obs));
+        let next_a = agent::next_actions(&mut self.smoothing, &self.actor_target, &batch.next_obs);
         let critic_loss = self.critic.step(batch, &next_a, c.gamma);
         let step = self.critic.updates() > c.actor_warmup;
         let actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, self.critic.q(), batch, step);
@@ -81,6 +84,7 @@ impl Agent for Ddpg {
         v.extend(self.actor_target.named("actor_target"));
         v.extend(self.actor_opt.named("actor_opt"));
         v.extend(self.critic.named());
+        v.extend(agent::smoothing_named(&self.smoothing));
         v
     }
 
@@ -88,6 +92,7 @@ impl Agent for Ddpg {
         self.actor.load("actor", saved)?;
         self.actor_target.load("actor_target", saved)?;
         self.actor_opt.load("actor_opt", saved)?;
-        self.critic.load(saved)
+        self.critic.load(saved)?;
+        agent::smoothing_load(&mut self.smoothing, saved)
     }
 }

@@ -216,6 +216,11 @@ struct TrainArgs {
     /// targets (clipped double Q; TD3 always uses 2).
     #[arg(long, default_value_t = 2)]
     critics: usize,
+    /// DDPG, OPGD: TD3's target policy smoothing in the critic's TD target
+    /// (clipped noise, 0.2 within +-0.5, on the target actor's next action;
+    /// TD3 always has it).
+    #[arg(long)]
+    target_smoothing: bool,
     /// Initial bias of the actor's brake output (0: brake 0.5 at the start,
     /// -3: 0.05).
     #[arg(long, default_value_t = -5.0, allow_negative_numbers = true)]
@@ -465,6 +470,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             tau: a.tau,
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
+            target_smoothing: a.target_smoothing,
             brake_bias: a.brake_bias,
             actor_gradient: a.opgd_actor_gradient,
             grad_fit_steps: a.opgd_grad_fit_steps as usize,

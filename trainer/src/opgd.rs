@@ -8,7 +8,8 @@
 //! * line 4, the QTable: f_Q at mu +- delta e_i along the action axes
 //!   (clipped) around the policy's mu = pi(s), K = 2|A| probes (the
 //!   design's Q(s, mu) column is never read, so it is not computed);
-//! * line 6, the critic: TD target with target networks, MSE;
+//! * line 6, the critic: TD target with target networks, MSE (optionally
+//!   with TD3's target policy smoothing, `target_smoothing`);
 //! * f_grad is fitted (MSE) to the QTable's central differences
 //!   (Q[+i] - Q[-i]) / (a[+i] - a[-i]) at (s, mu): one Adam step in the
 //!   paper, or several (`grad_fit_steps`), optionally on the differences
@@ -27,7 +28,7 @@ use runtime::obs::{ACTION_DIM, OBS_DIM};
 use tch::{Device, Tensor};
 
 use crate::{
-    agent::{self, ActorGradient, Agent, AgentConfig, Critic, Losses},
+    agent::{self, ActorGradient, Agent, AgentConfig, Critic, Losses, TargetSmoothing},
     nets::{self, Adam, Mlp},
     replay::Batch,
 };
@@ -43,6 +44,7 @@ pub struct Opgd {
     actor_opt: Adam,
     grad_opt: Adam,
     grad_scale: GradScale,
+    smoothing: Option<TargetSmoothing>,
 }
 
 /// f_grad's output unit with `grad_normalise`: the running RMS sigma of the
@@ -98,6 +100,7 @@ impl Opgd {
             critic: Critic::new(&config, config.critics, device),
             grad_opt: Adam::new(&grad.parameters(), config.lr_critic),
             grad_scale: GradScale::default(),
+            smoothing: agent::optional_smoothing(&config),
             actor,
             grad,
             config,
@@ -329,7 +332,7 @@ impl Agent for Opgd {
     fn update(&mut self, batch: &Batch) -> Losses {
         let (gamma, tau, warmup) = (self.config.gamma, self.config.tau, self.config.actor_warmup);
         // Line 6: the critic.
-        let next_a = tch::no_grad(|| self.actor_target.forward(&batch.next_obs));
+        let next_a = agent::next_actions(&mut self.smoothing, &self.actor_target, &batch.next_obs);
         let critic_loss = self.critic.step(batch, &next_a, gamma);
 
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
@@ -367,6 +370,7 @@ impl Agent for Opgd {
         v.extend(self.critic.named());
         v.extend(self.grad_opt.named("grad_opt"));
         v.push(("grad_scale".into(), Tensor::from_slice(&[self.grad_scale.mean_square])));
+        v.extend(agent::smoothing_named(&self.smoothing));
         v
     }
 
@@ -379,6 +383,6 @@ impl Agent for Opgd {
         self.grad_opt.load("grad_opt", saved)?;
         // Checkpoints from before normalisation have no scale: sigma 1.
         self.grad_scale.mean_square = nets::find(saved, "grad_scale").map_or(0.0, |t| t.double_value(&[0]));
-        Ok(())
+        agent::smoothing_load(&mut self.smoothing, saved)
     }
 }

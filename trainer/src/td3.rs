@@ -6,10 +6,8 @@
 use export::{Algorithm, Network, Role};
 use tch::{Device, Tensor};
 
-use sim::rng::Rng;
-
 use crate::{
-    agent::{self, Agent, AgentConfig, Critic, Losses},
+    agent::{self, Agent, AgentConfig, Critic, Losses, TargetSmoothing},
     nets::{Adam, Mlp},
     replay::Batch,
 };
@@ -24,9 +22,7 @@ pub struct Td3 {
     actor_opt: Adam,
     updates: u64,
     last_actor_loss: f64,
-    /// Target smoothing noise comes from this (not torch's generator), so a
-    /// checkpoint holds its state and resuming repeats the same noise.
-    rng: Rng,
+    smoothing: TargetSmoothing,
 }
 
 impl Td3 {
@@ -37,11 +33,11 @@ impl Td3 {
             actor_target: actor.copy(),
             critic: Critic::new(&config, config.critics.max(2), device),
             actor_opt: Adam::new(&actor.parameters(), config.lr_actor),
+            smoothing: TargetSmoothing::new(config.td3_noise),
             actor,
             config,
             updates: 0,
             last_actor_loss: 0.0,
-            rng: Rng::new(0x7D3),
         }
     }
 }
@@ -69,15 +65,7 @@ impl Agent for Td3 {
 
     fn update(&mut self, batch: &Batch) -> Losses {
         let c = &self.config;
-        let [noise, clip] = c.td3_noise;
-        let shape = batch.action.size();
-        let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
-        let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(batch.action.device());
-        // Target policy smoothing: clipped noise on the target action.
-        let next_a = tch::no_grad(|| {
-            let smoothing = (normals * noise).clamp(-clip, clip);
-            agent::clamp_actions(&(self.actor_target.forward(&batch.next_obs) + smoothing))
-        });
+        let next_a = self.smoothing.next_actions(&self.actor_target, &batch.next_obs);
         let critic_loss = self.critic.step(batch, &next_a, c.gamma);
         self.updates += 1;
         if self.updates % c.td3_delay == 0 && self.critic.updates() > c.actor_warmup {
@@ -97,7 +85,7 @@ impl Agent for Td3 {
         v.extend(self.actor_target.named("actor_target"));
         v.extend(self.actor_opt.named("actor_opt"));
         v.extend(self.critic.named());
-        v.push(("td3.updates".into(), Tensor::from_slice(&[self.updates as i64, self.rng.state() as i64])));
+        v.push(("td3.updates".into(), Tensor::from_slice(&[self.updates as i64, self.smoothing.rng_state() as i64])));
         v.push(("td3.last_actor_loss".into(), Tensor::from_slice(&[self.last_actor_loss])));
         v
     }
@@ -109,7 +97,7 @@ impl Agent for Td3 {
         self.critic.load(saved)?;
         let t = crate::nets::find(saved, "td3.updates")?;
         self.updates = t.int64_value(&[0]) as u64;
-        self.rng = Rng::from_state(t.int64_value(&[1]) as u64);
+        self.smoothing.set_rng_state(t.int64_value(&[1]) as u64);
         self.last_actor_loss = crate::nets::find(saved, "td3.last_actor_loss")?.double_value(&[0]);
         Ok(())
     }
