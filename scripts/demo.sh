@@ -25,7 +25,7 @@ start=$(date +%s)
 # Ornstein-Uhlenbeck noise): the trainer's defaults are the from-scratch recipe.
 target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 14000 --lr-actor 1e-5 \
   --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000 \
-  --action-repeat 1 --crash-penalty 0 --stall-ticks 0 --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 \
+  --action-repeat 1 --gamma 0.99 --crash-penalty 0 --stall-ticks 0 --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 \
   --noise ornstein-uhlenbeck --brake-bias 0 --brake-chance 0 --random-starts 0 --refine-steps 0
 echo "training took $(( $(date +%s) - start )) s"
 echo

@@ -34,12 +34,12 @@ enum Command {
     ///
     /// The defaults are the from-scratch recipe measured in docs/RESULTS.md:
     /// 60,000 steps with the exploration falling to a quarter, a decision
-    /// every 4 ticks, a crash penalty of 1000, stalls after 250
+    /// every 2 ticks with gamma 0.995, a crash penalty of 1000, stalls after 250
     /// slow ticks, episodes ending at |trackPos| 0.9, two critics (clipped
     /// double Q), tau 0.005, Gaussian noise with brake pulses, the brake
     /// released at the start, the actor's learning rate falling to a tenth,
     /// half the episodes starting anywhere on the track at speed (exploring
-    /// starts). DDPG-Keras-Torcs's original form: --action-repeat 1
+    /// starts). DDPG-Keras-Torcs's original form: --action-repeat 1 --gamma 0.99
     /// --crash-penalty 0 --stall-ticks 0 --edge 1 --actor-lr-end 1
     /// --critics 1 --tau 0.001 --noise ornstein-uhlenbeck --brake-bias 0
     /// --brake-chance 0 --random-starts 0 (what the warm-started recipe of
@@ -162,7 +162,7 @@ struct TrainArgs {
     #[arg(long, default_value = "opgd-speedway")]
     track: String,
     /// Steps (decisions; each holds its action for --action-repeat ticks;
-    /// 60,000 = 240,000 ticks, about 15-20 minutes on 2 cores).
+    /// 60,000 = 120,000 ticks, about 5-20 minutes on 2 cores).
     #[arg(long, default_value_t = 60_000)]
     steps: u64,
     /// Seed of networks, exploration and sampling.
@@ -184,8 +184,9 @@ struct TrainArgs {
     /// every tick); a step of --steps is one decision. The runtime and the
     /// bot decide every tick: the training episodes drive the policy held
     /// for this many ticks (`trainer episodes` and `eval --decision-ticks`
-    /// measure the difference, docs/RESULTS.md section 4).
-    #[arg(long, default_value_t = 4)]
+    /// measure the difference, docs/RESULTS.md section 4; 2 against 4
+    /// measured there: more stable runs, as clean final policies).
+    #[arg(long, default_value_t = 2)]
     action_repeat: u32,
     /// Reward of a terminal tick (off the track, backwards, stalled) lowered
     /// by this, in the reward's km/h units (0: DDPG-Keras-Torcs).
@@ -206,8 +207,9 @@ struct TrainArgs {
     /// use the width pay; for pace)
     #[arg(long, value_enum, default_value = "gym-torcs")]
     reward: trainer::env::Reward,
-    /// Discount per decision.
-    #[arg(long, default_value_t = 0.99)]
+    /// Discount per decision (0.995 per 2-tick decision looks as far ahead,
+    /// about 8 s, as 0.99 per 4 ticks; DDPG-Keras-Torcs: 0.99 per tick).
+    #[arg(long, default_value_t = 0.995)]
     gamma: f64,
     /// Soft target update rate (DDPG-Keras-Torcs: 0.001).
     #[arg(long, default_value_t = 0.005)]
