@@ -45,6 +45,10 @@ pub struct AgentConfig {
     /// critic's TD target too (TD3 always has it).
     #[serde(default)]
     pub target_smoothing: bool,
+    /// DDPG: the actor and the target networks update every this many
+    /// critic updates (1: every update; TD3 always waits `td3_delay`).
+    #[serde(default = "one_u64")]
+    pub policy_delay: u64,
     /// Critic updates before the actor's first (0 in the papers). After an
     /// imitation warm start the critic must learn the teacher's values
     /// before its gradient may move the actor, or it wrecks the start.
@@ -95,6 +99,10 @@ fn one() -> usize {
     1
 }
 
+fn one_u64() -> u64 {
+    1
+}
+
 impl Default for AgentConfig {
     fn default() -> Self {
         AgentConfig {
@@ -110,6 +118,7 @@ impl Default for AgentConfig {
             td3_noise: [0.2, 0.5],
             td3_delay: 2,
             target_smoothing: false,
+            policy_delay: 1,
             actor_warmup: 0,
             critics: 1,
             brake_bias: 0.0,

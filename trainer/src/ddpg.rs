@@ -6,7 +6,8 @@
 //!
 //! Per update: critic on the TD target with target networks (optionally
 //! with TD3's target policy smoothing, `target_smoothing`); actor along
-//! dQ/da of the critic itself (`-Q(s, pi(s))`); soft target updates.
+//! dQ/da of the critic itself (`-Q(s, pi(s))`); soft target updates (both
+//! every `policy_delay` critic updates, 1 by default).
 
 use export::{Algorithm, Network, Role};
 use tch::{Device, Tensor};
@@ -68,10 +69,15 @@ impl Agent for Ddpg {
         let c = &self.config;
         let next_a = agent::next_actions(&mut self.smoothing, &self.actor_target, &batch.next_obs);
         let critic_loss = self.critic.step(batch, &next_a, c.gamma);
-        let step = self.critic.updates() > c.actor_warmup;
+        // The critic's update count is in the checkpoint, so a resumed run
+        // keeps the same phase of the delay.
+        let turn = self.critic.updates() % c.policy_delay.max(1) as i64 == 0;
+        let step = turn && self.critic.updates() > c.actor_warmup;
         let actor_loss = agent::actor_step_through(&self.actor, &mut self.actor_opt, self.critic.q(), batch, step);
-        self.actor.soft_update_into(&mut self.actor_target, c.tau);
-        self.critic.soft_update(c.tau);
+        if turn {
+            self.actor.soft_update_into(&mut self.actor_target, c.tau);
+            self.critic.soft_update(c.tau);
+        }
         Losses { critic: critic_loss, actor: actor_loss, ..Losses::default() }
     }
 

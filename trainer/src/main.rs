@@ -223,6 +223,10 @@ struct TrainArgs {
     /// TD3 always has it).
     #[arg(long)]
     target_smoothing: bool,
+    /// DDPG: the actor and the target networks update every N critic
+    /// updates (TD3's delay; TD3 always waits 2).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    policy_delay: u64,
     /// Initial bias of the actor's brake output (0: brake 0.5 at the start,
     /// -3: 0.05).
     #[arg(long, default_value_t = -5.0, allow_negative_numbers = true)]
@@ -473,6 +477,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
             target_smoothing: a.target_smoothing,
+            policy_delay: a.policy_delay,
             brake_bias: a.brake_bias,
             actor_gradient: a.opgd_actor_gradient,
             grad_fit_steps: a.opgd_grad_fit_steps as usize,

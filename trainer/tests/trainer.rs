@@ -281,22 +281,24 @@ fn a_normalised_opgd_resumes_exactly() {
 }
 
 #[test]
-fn a_smoothed_ddpg_resumes_exactly_and_learns_other_values_than_a_plain_one() {
+fn a_smoothed_and_delayed_ddpg_resumes_exactly_and_learns_other_values_than_a_plain_one() {
     tch::set_num_threads(1);
     let (whole, split, plain) = (run_dir("whole-smooth"), run_dir("split-smooth"), run_dir("plain-smooth"));
     let config = |steps, smoothing| {
         let mut c = small(Algo::Ddpg, steps);
         c.agent.target_smoothing = smoothing;
+        c.agent.policy_delay = if smoothing { 3 } else { 1 };
         c
     };
     train(&config(1400, true), &whole, false, Device::Cpu, true).unwrap();
-    train(&config(700, true), &split, false, Device::Cpu, true).unwrap();
+    train(&config(800, true), &split, false, Device::Cpu, true).unwrap();
     train(&config(1400, true), &split, true, Device::Cpu, true).unwrap();
     train(&config(1400, false), &plain, false, Device::Cpu, true).unwrap();
-    // The smoothing noise's generator is part of the checkpoint.
+    // The smoothing noise's generator and the delay's phase (the critic's
+    // update count: 700 at the checkpoint, 3 not dividing it) are in the checkpoint.
     assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
-    assert_ne!(metrics_without_wall_time(&whole), metrics_without_wall_time(&plain), "smoothing changes the critic's targets");
+    assert_ne!(metrics_without_wall_time(&whole), metrics_without_wall_time(&plain), "smoothing and delay change the learning");
 }
 
 #[test]
