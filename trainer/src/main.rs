@@ -284,9 +284,11 @@ struct TrainArgs {
     random_starts_end: f64,
     /// OPGD: action refinement steps K through f_grad written into the
     /// model file (the runtime refines each action K times; evaluations
-    /// drive with it). Measured from scratch: K = 1 drove clean final
-    /// policies in 3 of 5 seeds, K = 0 in 1 (docs/RESULTS.md).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(0..=export::MAX_REFINE_STEPS as i64))]
+    /// drive with it; the paper's Figure 3). Measured over eight 5-seed
+    /// studies: K = 0 drove 24 of 40 final policies clean, K = 1 26; with
+    /// these defaults (study15) K = 0 4 of 5, K = 1 2 of 5, the other two
+    /// held on the grid by the refinement (docs/RESULTS.md section 4).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=export::MAX_REFINE_STEPS as i64))]
     refine_steps: u32,
     /// OPGD: what the actor's step follows: grad-net (f^grad's fit of the
     /// QTable, the paper's Algorithm 1) or qtable (the QTable's differences
