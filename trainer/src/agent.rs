@@ -237,11 +237,13 @@ impl TargetSmoothing {
 
     /// The target actor's actions at `next_obs`, smoothed, within bounds.
     pub fn next_actions(&mut self, actor_target: &Mlp, next_obs: &Tensor) -> Tensor {
-        let a = tch::no_grad(|| actor_target.forward(next_obs));
-        let shape = a.size();
-        let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
-        let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(a.device());
-        tch::no_grad(|| clamp_actions(&(a + (normals * self.noise).clamp(-self.clip, self.clip))))
+        tch::no_grad(|| {
+            let a = actor_target.forward(next_obs);
+            let shape = a.size();
+            let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
+            let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(a.device());
+            clamp_actions(&(a + (normals * self.noise).clamp(-self.clip, self.clip)))
+        })
     }
 
     /// The noise generator's state, for a checkpoint.
