@@ -89,6 +89,12 @@ pub struct Rules {
     /// What a tick earns (before the crash penalty).
     #[serde(default)]
     pub reward: Reward,
+    /// The gym_torcs reward's pull to the centre line, speed times
+    /// |trackPos|, is weighted by this (1: the design's). Less lets a racing
+    /// line use the track's width while the rest of the reward still pays
+    /// for speed along the track and against sliding.
+    #[serde(default = "design_centre_weight")]
+    pub centre_weight: f32,
 }
 
 /// What a tick earns, in km/h (the units of `speedX`).
@@ -116,6 +122,10 @@ fn track_edge() -> f32 {
     1.0
 }
 
+pub(crate) fn design_centre_weight() -> f32 {
+    1.0
+}
+
 impl Rules {
     /// The design's starting point (DDPG-Keras-Torcs): a decision every
     /// tick, no penalty.
@@ -128,6 +138,7 @@ impl Rules {
             edge: 1.0,
             random_starts: 0.0,
             reward: Reward::GymTorcs,
+            centre_weight: 1.0,
         };
 }
 
@@ -165,8 +176,15 @@ pub trait Env {
 
 /// The design's reward for one tick.
 pub fn reward(s: &Sensors) -> f32 {
+    centre_weighted_reward(s, 1.0)
+}
+
+/// The design's reward with its centre-line term, speed times |trackPos|,
+/// weighted by `centre_weight` ([`Rules::centre_weight`]; 1 gives
+/// [`reward`] exactly).
+pub fn centre_weighted_reward(s: &Sensors, centre_weight: f32) -> f32 {
     let (cos, sin) = (s.angle.cos(), s.angle.sin());
-    s.speed_x * cos - (s.speed_x * sin).abs() - s.speed_x * s.track_pos.abs()
+    s.speed_x * cos - (s.speed_x * sin).abs() - s.speed_x * s.track_pos.abs() * centre_weight
 }
 
 /// Episode bookkeeping shared by both environments.
@@ -193,7 +211,7 @@ impl Episode {
         let (terminated, truncated) = self.judge(&s);
         let penalty = if terminated { self.rules.crash_penalty } else { 0.0 };
         let earned = match self.rules.reward {
-            Reward::GymTorcs => reward(&s),
+            Reward::GymTorcs => centre_weighted_reward(&s, self.rules.centre_weight),
             Reward::Progress => (s.dist_raced - self.last_dist_raced) / TICK_S * 3.6,
         };
         self.last_dist_raced = s.dist_raced;

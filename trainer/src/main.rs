@@ -207,6 +207,11 @@ struct TrainArgs {
     /// use the width pay; for pace)
     #[arg(long, value_enum, default_value = "gym-torcs")]
     reward: trainer::env::Reward,
+    /// gym-torcs reward: the weight of its centre-line term, speed times
+    /// |trackPos| (1: DDPG-Keras-Torcs's; less lets a racing line use the
+    /// track's width, for pace: docs/RESULTS.md section 8)
+    #[arg(long, default_value_t = 1.0)]
+    centre_weight: f32,
     /// Discount per decision (0.995 per 2-tick decision looks as far ahead,
     /// about 8 s, as 0.99 per 4 ticks; DDPG-Keras-Torcs: 0.99 per tick).
     #[arg(long, default_value_t = 0.995)]
@@ -504,6 +509,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         random_starts_end: a.random_starts_end,
         refine_steps: a.refine_steps,
         reward: a.reward,
+        centre_weight: a.centre_weight,
         command: command_line(),
     }
 }

@@ -136,6 +136,10 @@ pub struct TrainConfig {
     /// gym_torcs reward).
     #[serde(default)]
     pub reward: env::Reward,
+    /// The gym_torcs reward's centre-line term weighted by this
+    /// (`env::Rules::centre_weight`; 1: the design's).
+    #[serde(default = "env::design_centre_weight")]
+    pub centre_weight: f32,
     /// The command line that started the run (the model file's
     /// provenance; empty when a program built the config).
     #[serde(default)]
@@ -165,6 +169,7 @@ impl TrainConfig {
             edge: self.edge,
             random_starts: self.random_starts,
             reward: self.reward,
+            centre_weight: self.centre_weight,
         }
     }
 

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use trainer::env::{reward, Env, Reward, Rules, SimEnv};
+use trainer::env::{centre_weighted_reward, reward, Env, Reward, Rules, SimEnv};
 
 fn env(rules: Rules) -> SimEnv {
     let track = Arc::new(sim::Track::load("opgd-oval").unwrap());
@@ -154,6 +154,34 @@ fn the_progress_reward_pays_the_distance_raced_and_nothing_for_the_centre() {
     assert!((paid - raced).abs() < 0.01 * raced, "paid {paid:.2} m for {raced:.2} m");
     assert!(env.sensors().track_pos > 0.3, "the drive left the centre line: {}", env.sensors().track_pos);
     assert!(gym < 0.97 * earned, "gym_torcs {gym:.0} against progress {earned:.0}");
+}
+
+#[test]
+fn a_lighter_centre_weight_docks_less_for_driving_off_the_centre_line() {
+    let half = Rules { centre_weight: 0.5, random_starts: 1.0, ..Rules::DDPG_KERAS_TORCS };
+    let (mut weighted, mut design) = (env(half), env(Rules { random_starts: 1.0, ..Rules::DDPG_KERAS_TORCS }));
+    weighted.reset(5).unwrap();
+    design.reset(5).unwrap();
+    let mut off_centre_ticks = 0;
+    for _ in 0..300 {
+        // The same drive in both (the weight changes only what is paid),
+        // towards the left edge.
+        let now = weighted.sensors();
+        let steer = ((now.angle - (now.track_pos - 0.5) * 0.5) / 0.366).clamp(-1.0, 1.0);
+        let (w, d) = (weighted.step([steer, 0.3, 0.0]).unwrap(), design.step([steer, 0.3, 0.0]).unwrap());
+        assert_eq!(w.sensors, d.sensors);
+        assert_eq!(d.reward, reward(&d.sensors));
+        assert_eq!(w.reward, centre_weighted_reward(&w.sensors, 0.5));
+        // Half the centre term: the difference is half of speed times |trackPos|.
+        let docked = w.sensors.speed_x * w.sensors.track_pos.abs();
+        assert!((w.reward - d.reward - 0.5 * docked).abs() <= 1e-3 * docked.max(1.0), "{} {} {docked}", w.reward, d.reward);
+        if w.sensors.track_pos.abs() > 0.2 && w.sensors.speed_x > 10.0 {
+            assert!(w.reward > d.reward);
+            off_centre_ticks += 1;
+        }
+    }
+    assert!(off_centre_ticks > 100, "{off_centre_ticks} ticks off the centre at speed");
+    assert_eq!(centre_weighted_reward(&design.sensors(), 1.0), reward(&design.sensors()));
 }
 
 #[test]
