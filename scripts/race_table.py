@@ -91,10 +91,13 @@ def main():
                     if r["module"] in robots and r["best_lap_s"] > 0:
                         best = robots[r["module"]]
                         robots[r["module"]] = r["best_lap_s"] if best is None else min(best, r["best_lap_s"])
+                # Laps and best lap from TORCS's results: the race can end
+                # (***shutdown***) before the bot sees its last lap's time.
+                ours = next((r for r in race["results"] if r["module"] == "scr"), {"laps": 0, "best_lap_s": 0, "damage": 0})
+                done = ours["laps"] >= 3 and ours["best_lap_s"] > 0
+                bests.append(ours["best_lap_s"] if done else None)
                 bot = race["bots"][0]
-                laps = bot["lap_times"]
-                bests.append(min(laps) if len(laps) >= 3 else None)
-                clean &= len(laps) >= 3 and bot["max_abs_track_pos"] <= 1.0 and bot["damage"] == 0
+                clean &= done and bot["max_abs_track_pos"] <= 1.0 and bot["damage"] == 0 and ours["damage"] == 0
             sim = sim_laps(track, path)
             sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             done = [b for b in bests if b is not None]
