@@ -69,6 +69,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         random_starts_end: 1.0,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
+        centre_weight: 1.0,
         command: String::new(),
     }
 }
