@@ -93,11 +93,11 @@ def main():
                         robots[r["module"]] = r["best_lap_s"] if best is None else min(best, r["best_lap_s"])
                 # Laps and best lap from TORCS's results: the race can end
                 # (***shutdown***) before the bot sees its last lap's time.
-                ours = next((r for r in race["results"] if r["module"] == "scr"), {"laps": 0, "best_lap_s": 0, "damage": 0})
-                done = ours["laps"] >= 3 and ours["best_lap_s"] > 0
-                bests.append(ours["best_lap_s"] if done else None)
-                bot = race["bots"][0]
-                clean &= done and bot["max_abs_track_pos"] <= 1.0 and bot["damage"] == 0 and ours["damage"] == 0
+                # TORCS's damage is the car's final one, so it covers the bot's.
+                ours = next((r for r in race["results"] if r["module"] == "scr"), None)
+                finished = ours is not None and ours["laps"] >= 3 and ours["best_lap_s"] > 0
+                bests.append(ours["best_lap_s"] if finished else None)
+                clean &= finished and ours["damage"] == 0 and race["bots"][0]["max_abs_track_pos"] <= 1.0
             sim = sim_laps(track, path)
             sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             done = [b for b in bests if b is not None]
