@@ -7,7 +7,7 @@
 //! limited slip, the reaction torques' difference included); the torque
 //! curve with engine braking, limiter cut and the engine locked to the
 //! wheels in gear; the gearbox with its 0.15 s clutch release (requests
-//! wait, drive is cut); drag, wings and ride-height ground effect with a
+//! wait, drive is cut, the engine runs free); drag, wings and ride-height ground effect with a
 //! quasi-static heave; quasi-static load transfer (longitudinal by CG
 //! height, lateral by roll centres); the road's bumps (a surface's
 //! `roughness`) loading each wheel's spring and damper; brakes that lock;
@@ -30,9 +30,11 @@ use crate::{
 pub const DT: f64 = 0.002;
 /// Gravity, m/s^2.
 const G: f64 = 9.81;
-/// TORCS's default engine-brake coefficient (engine.cpp), also the cap on
-/// the accelerator while the clutch releases after a shift.
+/// TORCS's default engine-brake coefficient (engine.cpp).
 const ENGINE_BRAKE: f64 = 0.33;
+/// The cap on the accelerator while the clutch releases after a shift
+/// (transmission.cpp).
+const RELEASE_ACCEL: f64 = 0.1;
 
 /// Everything the dynamics need to know about a car.
 #[derive(Clone, Debug, PartialEq)]
@@ -822,13 +824,18 @@ impl Car {
         // The inner wheel gets the full angle (steer > 0 turns left: FL inner).
         let wheel_steer = if d >= 0.0 { [d, outer(d), 0.0, 0.0] } else { [outer(d), d, 0.0, 0.0] };
 
-        // Gearbox (transmission.cpp SimGearboxUpdate): while the clutch
-        // releases after a change, drive is cut, the accelerator is capped at
-        // the engine-brake coefficient and new requests wait; going up into
-        // first or neutral needs no release, every other change does.
-        let clutch_transfer = transfer;
+        // Gearbox (transmission.cpp SimGearboxUpdate), in TORCS's order: the
+        // step that takes a change still drives through the pedal (the
+        // release starts on the next step); on every later step of the
+        // release, with the pedal up, the clutch is opened (drive cut, the
+        // engine free) and the accelerator capped at 0.1; new requests wait.
+        // Going up into first or neutral needs no release.
         if self.shift_left > 0.0 {
             self.shift_left -= DT;
+            if self.shift_left > 0.0 && transfer > 0.99 {
+                transfer = 0.0;
+                accel = accel.min(RELEASE_ACCEL);
+            }
         } else {
             let gear = ctl.gear.clamp(-1, 6);
             if gear != self.gear {
@@ -836,10 +843,6 @@ impl Car {
                 self.gear = gear;
                 self.shift_left = if up_to_first { 0.0 } else { p.shift_time };
             }
-        }
-        if self.shift_left > 0.0 {
-            transfer = 0.0;
-            accel = accel.min(ENGINE_BRAKE);
         }
         let gear_index = if self.gear < 0 { 0 } else { self.gear as usize };
         let ratio = if self.gear == 0 { 0.0 } else { p.gear_ratios[gear_index] * p.final_ratio };
@@ -988,12 +991,13 @@ impl Car {
         [raw[RR], raw[RL]] = rear.map(|w| brake_spin(w, brake_dw));
 
         // Engine speed (engine.cpp SimEngineUpdateRpm): locked to the wheels
-        // in gear through the clutch pedal, also during a release; free otherwise.
+        // in gear through the clutch; free while it is open (the pedal
+        // pressed, or a release after a shift).
         let axle_spin = (raw[RL] + raw[RR]) / 2.0;
         let free = self.engine + torque / p.engine_inertia * DT;
-        let engaged = ratio != 0.0 && clutch_transfer > 0.01;
+        let engaged = ratio != 0.0 && transfer > 0.01;
         if engaged {
-            let t4 = clutch_transfer.powi(4);
+            let t4 = transfer.powi(4);
             self.engine = axle_spin * ratio * t4 + free * (1.0 - t4);
         } else {
             self.engine = free;

@@ -38,10 +38,12 @@ fn reference_laps_within_five_percent_of_torcs() {
 
 /// The speed from the first second on, against the capture at equal race
 /// time. Measured: during 1-4 s (the wheel-spin moments around the
-/// 1-2-1-2 shifts, which rpm spikes time) 7.0 % off on average, 13.4 % at
-/// worst; during 4-15 s 1.5 % on average, 6.3 % at worst. (Before the road's
-/// bumps were modelled: 4.4 / 8.0 % and 1.5 / 4.4 %; the bumps bring the
-/// traction-control client's g-track-1 lap from 5.9 % to 0.7 % off.)
+/// 1-2-1-2 shifts, which rpm spikes time) 4.1 % off on average, 12.9 % at
+/// worst; during 4-15 s 0.6 % on average, 2.0 % at worst. (With the engine
+/// locked to the wheels through each clutch release: 7.1 / 13.8 % and
+/// 1.7 / 6.5 %; before the road's bumps were modelled: 4.4 / 8.0 % and
+/// 1.5 / 4.4 %, the bumps bringing the traction-control client's g-track-1
+/// lap from 5.9 % to 0.7 % off.)
 #[test]
 fn speed_over_the_first_15_s_tracks_torcs() {
     let torcs: Vec<runtime::Sensors> = tests::torcs_trace("g-track-1.scr-trace.gz")
@@ -77,6 +79,39 @@ fn speed_over_the_first_15_s_tracks_torcs() {
         cruise.0 * 100.0
     );
     assert!(launch.2 > 100 && cruise.2 > 400, "the capture covers both windows");
-    assert!(mean(launch) <= 0.08 && launch.0 <= 0.15, "during 1-4 s: mean {} worst {}", mean(launch), launch.0);
-    assert!(mean(cruise) <= 0.02 && cruise.0 <= 0.10, "during 4-15 s: mean {} worst {}", mean(cruise), cruise.0);
+    assert!(mean(launch) <= 0.05 && launch.0 <= 0.15, "during 1-4 s: mean {} worst {}", mean(launch), launch.0);
+    assert!(mean(cruise) <= 0.01 && cruise.0 <= 0.03, "during 4-15 s: mean {} worst {}", mean(cruise), cruise.0);
+}
+
+/// The ticks of `stream` whose gear is one above the tick before's, from
+/// second gear up: where the clutch releases after an upshift.
+fn upshifts(stream: &[runtime::Sensors]) -> Vec<usize> {
+    (1..stream.len()).filter(|&i| stream[i - 1].gear >= 1 && stream[i].gear == stream[i - 1].gear + 1).collect()
+}
+
+/// What the engine reads while the clutch releases after an upshift
+/// (0.15 s): TORCS opens the clutch from the second physics step of the
+/// release, so the engine runs free of the wheels, slowing from where the
+/// change left it (transmission.cpp, engine.cpp); locked to the wheels it
+/// would read their speed in the new gear. For the capture's upshifts into
+/// 2nd to 4th, the rpm 3 ticks after each change against TORCS's: measured
+/// within 1.7 % (locked to the wheels, as the simulator was before: 44 %
+/// under in 2nd, where the launch's wheel spin has just stopped).
+#[test]
+fn the_engine_runs_free_while_the_clutch_releases_after_an_upshift() {
+    let torcs: Vec<runtime::Sensors> = tests::torcs_trace("g-track-1.scr-trace.gz")
+        .iter()
+        .filter_map(|l| l.strip_prefix("S "))
+        .filter_map(|b| scr::parse_sensors(b.as_bytes()).ok())
+        .collect();
+    let (_, ours) = run(8000, 2);
+    let rpm_after = |stream: &[runtime::Sensors], gear: i32| {
+        let i = *upshifts(stream).iter().find(|&&i| stream[i].gear == gear).expect("an upshift into that gear");
+        (stream[i + 3].rpm, stream[i + 3].gear)
+    };
+    for gear in 2..=4 {
+        let ((theirs, tg), (mine, mg)) = (rpm_after(&torcs, gear), rpm_after(&ours, gear));
+        eprintln!("3 ticks into {gear}: TORCS {theirs:.0} rpm (gear {tg}), simulator {mine:.0} rpm (gear {mg})");
+        assert!((mine / theirs - 1.0).abs() <= 0.05, "3 ticks into gear {gear}: {mine:.0} rpm against TORCS's {theirs:.0}");
+    }
 }
