@@ -24,6 +24,10 @@ pub fn recorded_observations() -> Vec<[f32; runtime::obs::OBS_DIM]> {
         .collect()
 }
 
+pub mod cornering;
+
+pub mod drive;
+
 pub mod replay;
 
 pub mod race;

@@ -7,12 +7,10 @@
 //! `wheelSpinVel`, which makes this client a probe of the wheel dynamics at
 //! a standing start and out of slow corners.
 
-use std::sync::Arc;
-
 use runtime::{Action, Sensors};
-use sim::{Session, SessionConfig, Track};
 
-use crate::torcs;
+pub use crate::drive::{lap_times, Stream};
+use crate::drive;
 
 /// Rear-minus-front spin (rad/s, summed over each axle) above which the throttle is cut.
 pub const SLIP_LIMIT: f32 = 5.0;
@@ -30,7 +28,7 @@ pub struct TractionControlDriver {
 impl TractionControlDriver {
     /// One tick.
     pub fn act(&mut self, s: &Sensors) -> Action {
-        let steer = (s.angle * 10.0 / core::f32::consts::PI - s.track_pos * 0.10).clamp(-1.0, 1.0);
+        let steer = axis_steer(s);
         // The target drops with the steering magnitude's sign as in the
         // original, which slows it in left-hand bends only.
         if s.speed_x < TARGET_SPEED - steer * 50.0 {
@@ -47,66 +45,36 @@ impl TractionControlDriver {
             self.accel -= THROTTLE_CUT;
         }
         self.accel = self.accel.clamp(0.0, 1.0);
-        let gear = match s.speed_x {
-            v if v > 170.0 => 6,
-            v if v > 140.0 => 5,
-            v if v > 110.0 => 4,
-            v if v > 80.0 => 3,
-            v if v > 50.0 => 2,
-            _ => 1,
-        };
-        Action { accel: self.accel, brake: 0.0, gear, steer, clutch: 0.0, focus: 0, meta: 0 }
+        Action { accel: self.accel, brake: 0.0, gear: gear_for_speed(s.speed_x), steer, clutch: 0.0, focus: 0, meta: 0 }
     }
 }
 
-/// What a drive saw and did, tick by tick.
-pub type Stream = Vec<(Sensors, Action)>;
+/// snakeoil's steering: along the track axis, weakly back to the centre line.
+pub fn axis_steer(s: &Sensors) -> f32 {
+    (s.angle * 10.0 / core::f32::consts::PI - s.track_pos * 0.10).clamp(-1.0, 1.0)
+}
+
+/// snakeoil's gears, by speed (km/h).
+pub fn gear_for_speed(speed_kmh: f32) -> i32 {
+    match speed_kmh {
+        v if v > 170.0 => 6,
+        v if v > 140.0 => 5,
+        v if v > 110.0 => 4,
+        v if v > 80.0 => 3,
+        v if v > 50.0 => 2,
+        _ => 1,
+    }
+}
 
 /// The client for `laps` laps of `track` in real TORCS, through the
 /// project's robot on `port` (`make torcs` first).
 pub fn drive_torcs(track: &str, laps: u32, port: u16) -> Stream {
-    let race = torcs::race_for_client(track, laps, port);
     let mut driver = TractionControlDriver::default();
-    let mut stream = Vec::new();
-    torcs::record(port, |s| {
-        let a = driver.act(s);
-        stream.push((*s, a));
-        a
-    });
-    let out = race.join().expect("race thread");
-    assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
-    stream
+    drive::in_torcs(track, laps, port, |s| driver.act(s))
 }
 
 /// The client for `laps` laps of `track` in the simulator, in process.
 pub fn drive_sim(track: &str, laps: u32) -> Stream {
-    let track = Arc::new(Track::load(track).unwrap_or_else(|e| panic!("{track}: {e}")));
-    let mut session = Session::new(SessionConfig::new(track));
     let mut driver = TractionControlDriver::default();
-    let mut s = session.reset(1);
-    let mut stream = Vec::new();
-    for _ in 0..60_000 {
-        let a = driver.act(&s);
-        stream.push((s, a));
-        s = session.step(&a);
-        if session.laps(0) >= laps {
-            break;
-        }
-    }
-    // The sensors after the last step carry the last lap's time.
-    stream.push((s, Action::default()));
-    stream
-}
-
-/// Lap times read off a stream: each change of `lastLapTime`.
-pub fn lap_times(stream: &[(Sensors, Action)]) -> Vec<f32> {
-    let mut laps = Vec::new();
-    let mut last = 0.0;
-    for (s, _) in stream {
-        if s.last_lap_time != last && s.last_lap_time > 0.0 {
-            laps.push(s.last_lap_time);
-        }
-        last = s.last_lap_time;
-    }
-    laps
+    drive::in_sim(track, laps, |s| driver.act(s))
 }
