@@ -35,6 +35,15 @@ const ENGINE_BRAKE: f64 = 0.33;
 /// The cap on the accelerator while the clutch releases after a shift
 /// (transmission.cpp).
 const RELEASE_ACCEL: f64 = 0.1;
+/// The tyres' cornering stiffness against wheel.cpp's formula (the magic
+/// formula's B = `stiffness` / C), measured, not read: with B at 0.9 of it
+/// the steady-speed client (`tests::cornering`) drifts as far off the
+/// centre line in every corner of g-track-1 as in TORCS at 60-100 km/h
+/// (0.008 apart on average at 100 km/h, 0.126 at worst with the formula's
+/// B), and the shipped policies' laps come within 0.1-0.9 % of TORCS's
+/// where they were 0.35-1.7 % off. TORCS's code gives no cause yet
+/// (docs/RESULTS.md, section 9); measured on car1-trb1 only.
+const MEASURED_STIFFNESS: f64 = 0.9;
 
 /// Everything the dynamics need to know about a car.
 #[derive(Clone, Debug, PartialEq)]
@@ -484,7 +493,7 @@ impl CarParams {
             dampers: c.dampers,
             tyre_radius: c.tyres.map(|[rim, width, ratio]| rim / 2.0 + width * ratio),
             tyre_mu: mu,
-            tyre_bce: [stiffness / pacejka_c, pacejka_c, 0.7],
+            tyre_bce: [MEASURED_STIFFNESS * stiffness / pacejka_c, pacejka_c, 0.7],
             load_factor: [0.8, 1.6],
             op_load: weight0.map(|w| 1.2 * w),
             camber_factor: c.camber.map(camber),

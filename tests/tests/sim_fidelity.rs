@@ -38,8 +38,9 @@ fn reference_laps_within_five_percent_of_torcs() {
 
 /// The speed from the first second on, against the capture at equal race
 /// time. Measured: during 1-4 s (the wheel-spin moments around the
-/// 1-2-1-2 shifts, which rpm spikes time) 4.1 % off on average, 12.9 % at
-/// worst; during 4-15 s 0.6 % on average, 2.0 % at worst. (With the engine
+/// 1-2-1-2 shifts, which rpm spikes time) 4.3 % off on average, 12.7 % at
+/// worst; during 4-15 s 0.8 % on average, 2.3 % at worst (4.1 / 12.9 and
+/// 0.6 / 2.0 % with wheel.cpp's cornering stiffness as it reads). (With the engine
 /// locked to the wheels through each clutch release: 7.1 / 13.8 % and
 /// 1.7 / 6.5 %; before the road's bumps were modelled: 4.4 / 8.0 % and
 /// 1.5 / 4.4 %, the bumps bringing the traction-control client's g-track-1
@@ -95,7 +96,7 @@ fn upshifts(stream: &[runtime::Sensors]) -> Vec<usize> {
 /// change left it (transmission.cpp, engine.cpp); locked to the wheels it
 /// would read their speed in the new gear. For the capture's upshifts into
 /// 2nd to 4th, the rpm 3 ticks after each change against TORCS's: measured
-/// within 1.7 % (locked to the wheels, as the simulator was before: 44 %
+/// within 1.9 % (locked to the wheels, as the simulator was before: 44 %
 /// under in 2nd, where the launch's wheel spin has just stopped).
 #[test]
 fn the_engine_runs_free_while_the_clutch_releases_after_an_upshift() {

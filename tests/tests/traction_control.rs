@@ -9,9 +9,11 @@ use tests::{
 };
 
 /// Both laps within 1 % on the three tracks of issue 14's table. Measured
-/// (2 laps): g-track-1 -0.47 / +0.36 %, e-track-4 -0.17 / -0.08 %, forza
-/// +0.13 / +0.33 % (before the clutch release followed TORCS's order:
-/// -0.11 / +0.36, -0.20 / -0.08, +0.09 / +0.35 %; forza's lap 2 was +1.99 % before the rolling
+/// (2 laps): g-track-1 +0.44 / +0.83 %, e-track-4 -0.14 / -0.04 %, forza
+/// +0.30 / +0.45 % (with wheel.cpp's cornering stiffness as it reads:
+/// -0.47 / +0.36, -0.17 / -0.08, +0.13 / +0.33 %; before the clutch
+/// release followed TORCS's order: -0.11 / +0.36, -0.20 / -0.08,
+/// +0.09 / +0.35 %; forza's lap 2 was +1.99 % before the rolling
 /// resistance's yaw damping: a run onto the grass, whose rolling
 /// resistance is ten times the asphalt's, that the simulator took wider).
 #[test]
