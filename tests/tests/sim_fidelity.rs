@@ -24,6 +24,15 @@ fn run(ticks: usize, laps: u32) -> (Session, Vec<runtime::Sensors>) {
     (session, stream)
 }
 
+/// The sensor messages of the g-track-1 capture, in order.
+fn captured_sensors() -> Vec<runtime::Sensors> {
+    tests::torcs_trace("g-track-1.scr-trace.gz")
+        .iter()
+        .filter_map(|l| l.strip_prefix("S "))
+        .filter_map(|b| scr::parse_sensors(b.as_bytes()).ok())
+        .collect()
+}
+
 #[test]
 fn reference_laps_within_five_percent_of_torcs() {
     // TORCS ticks are 10 or 11 physics steps, so its 7061 ticks are longer
@@ -47,11 +56,7 @@ fn reference_laps_within_five_percent_of_torcs() {
 /// lap from 5.9 % to 0.7 % off.)
 #[test]
 fn speed_over_the_first_15_s_tracks_torcs() {
-    let torcs: Vec<runtime::Sensors> = tests::torcs_trace("g-track-1.scr-trace.gz")
-        .iter()
-        .filter_map(|l| l.strip_prefix("S "))
-        .filter_map(|b| scr::parse_sensors(b.as_bytes()).ok())
-        .collect();
+    let torcs = captured_sensors();
     let (_, ours) = run(800, 1);
     // Compare at equal race time (TORCS's ticks are not all 0.02 s long).
     let ours_at = |t: f32| {
@@ -100,11 +105,7 @@ fn upshifts(stream: &[runtime::Sensors]) -> Vec<usize> {
 /// under in 2nd, where the launch's wheel spin has just stopped).
 #[test]
 fn the_engine_runs_free_while_the_clutch_releases_after_an_upshift() {
-    let torcs: Vec<runtime::Sensors> = tests::torcs_trace("g-track-1.scr-trace.gz")
-        .iter()
-        .filter_map(|l| l.strip_prefix("S "))
-        .filter_map(|b| scr::parse_sensors(b.as_bytes()).ok())
-        .collect();
+    let torcs = captured_sensors();
     let (_, ours) = run(8000, 2);
     let rpm_after = |stream: &[runtime::Sensors], gear: i32| {
         let i = *upshifts(stream).iter().find(|&&i| stream[i].gear == gear).expect("an upshift into that gear");
