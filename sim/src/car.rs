@@ -39,8 +39,8 @@ const RELEASE_ACCEL: f64 = 0.1;
 /// formula's B = `stiffness` / C), measured, not read: with B at 0.9 of it
 /// the steady-speed client (`tests::cornering`) drifts as far off the
 /// centre line in every corner of g-track-1 as in TORCS at 60-100 km/h
-/// (0.008 apart on average at 100 km/h, 0.126 at worst with the formula's
-/// B), and the shipped policies' laps come within 0.1-0.9 % of TORCS's
+/// (at 100 km/h 0.008 apart on average and 0.042 at worst, against 0.026
+/// and 0.126 with the formula's B), and the shipped policies' laps come within 0.1-0.9 % of TORCS's
 /// where they were 0.35-1.7 % off. TORCS's code gives no cause yet
 /// (docs/RESULTS.md, section 9); measured on car1-trb1 only.
 const MEASURED_STIFFNESS: f64 = 0.9;
