@@ -7,9 +7,9 @@
 //! limited slip, the reaction torques' difference included); the torque
 //! curve with engine braking, limiter cut and the engine locked to the
 //! wheels in gear; the gearbox with its 0.15 s clutch release (requests
-//! wait, drive is cut, the engine runs free); drag, wings and ride-height ground effect with a
-//! quasi-static heave; quasi-static load transfer (longitudinal by CG
-//! height, lateral by roll centres); the road's bumps (a surface's
+//! wait, drive is cut, the engine runs free); drag, wings and ride-height
+//! ground effect with a quasi-static heave; quasi-static load transfer
+//! (longitudinal by CG height, lateral by roll centres); the road's bumps (a surface's
 //! `roughness`) loading each wheel's spring and damper; brakes that lock;
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
 //! resistance and the yaw damping it gives; the road's grade and banking

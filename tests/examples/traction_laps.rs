@@ -12,8 +12,9 @@ use std::fmt::Write as _;
 
 use runtime::{Action, Sensors};
 use tests::{
+    drive::lap_times,
     torcs,
-    traction::{drive_sim, drive_torcs, lap_times},
+    traction::{drive_sim, drive_torcs},
 };
 
 fn write_trace(path: &str, stream: &[(Sensors, Action)]) {

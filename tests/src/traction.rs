@@ -9,8 +9,7 @@
 
 use runtime::{Action, Sensors};
 
-pub use crate::drive::{lap_times, Stream};
-use crate::drive;
+use crate::drive::{self, Stream};
 
 /// Rear-minus-front spin (rad/s, summed over each axle) above which the throttle is cut.
 pub const SLIP_LIMIT: f32 = 5.0;

@@ -4,8 +4,9 @@
 //! bumps). Needs TORCS (`make torcs`).
 
 use tests::{
+    drive::lap_times,
     torcs,
-    traction::{drive_sim, drive_torcs, lap_times},
+    traction::{drive_sim, drive_torcs},
 };
 
 /// Both laps within 1 % on the three tracks of issue 14's table. Measured
