@@ -31,6 +31,10 @@ fn qemu_available() -> bool {
 /// its lines of output.
 fn run_firmware(features: &[&str], target_dir: &str) -> Vec<String> {
     let dir = root().join("firmware");
+    // Both tests build at once, one target dir inside the other: made here
+    // first, because cargo creates a missing one by renaming a temporary
+    // folder, and the two renames race on a fresh clone.
+    std::fs::create_dir_all(dir.join(target_dir)).expect("the firmware's target dir can be made");
     let mut build = Command::new(env!("CARGO"));
     build.current_dir(&dir).args(["build", "--release", "--target-dir", target_dir]).args(features);
     let built = build.status().expect("cargo runs");
