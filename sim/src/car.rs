@@ -8,9 +8,11 @@
 //! curve with engine braking, limiter cut and the engine locked to the
 //! wheels in gear; the gearbox with its 0.15 s clutch release (requests
 //! wait, drive is cut, the engine runs free); drag, wings and ride-height
-//! ground effect with a quasi-static heave; quasi-static load transfer
-//! (longitudinal by CG height, lateral by roll centres); the road's bumps (a surface's
-//! `roughness`) loading each wheel's spring and damper; brakes that lock;
+//! ground effect with a quasi-static heave, each wing's downforce and drag
+//! on the axles by its lever arms (car.cpp's pitch moments); quasi-static
+//! load transfer (longitudinal by CG height, lateral by roll centres); the
+//! road's bumps (a surface's `roughness`) loading each wheel's spring and
+//! damper, their mean taken back as the body settles; brakes that lock;
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
 //! resistance and the yaw damping it gives; the road's grade and banking
 //! (weight by their cosines, gravity downhill); barrier collisions with
@@ -35,15 +37,22 @@ const ENGINE_BRAKE: f64 = 0.33;
 /// The cap on the accelerator while the clutch releases after a shift
 /// (transmission.cpp).
 const RELEASE_ACCEL: f64 = 0.1;
-/// The tyres' cornering stiffness against wheel.cpp's formula (the magic
-/// formula's B = `stiffness` / C), measured, not read: with B at 0.9 of it
-/// the steady-speed client (`tests::cornering`) drifts as far off the
-/// centre line in every corner of g-track-1 as in TORCS at 60-100 km/h
-/// (at 100 km/h 0.008 apart on average and 0.042 at worst, against 0.026
-/// and 0.126 with the formula's B), and the shipped policies' laps come within 0.1-0.9 % of TORCS's
-/// where they were 0.35-1.7 % off. TORCS's code gives no cause yet
-/// (docs/RESULTS.md, section 9); measured on car1-trb1 only.
-const MEASURED_STIFFNESS: f64 = 0.9;
+/// How fast the body settles onto the bumps' mean load, s. TORCS's body
+/// rides on its springs, so over a stretch its wheels carry what its weight
+/// and downforce put on them however the road shakes them; the bumps'
+/// spring and damper loads alone are not zero on average (the dampers are
+/// stiffer one way, car1-trb1's front in bump and its rear in rebound, and
+/// a wheel's load stops at 0), and the simulator, which has no body heave or
+/// pitch, takes that mean back over this time. Measured against the SCR
+/// robot's telemetry (`tyre_telemetry`, g-track-1 at 120 km/h): without it
+/// the front wheels carried 0.7 kN more than TORCS's and the rear 0.3 kN
+/// less, an understeer deficit that a cornering stiffness of 0.9 of
+/// wheel.cpp's had stood in for; with it each wheel's mean load is within
+/// 2 % of TORCS's and the slip angles match with wheel.cpp's stiffness.
+/// The time itself is not TORCS's (its body settles in a tenth of that):
+/// 0.2-1 s all match the loads, and 1 s keeps the launch and the
+/// traction-control client closest (RESULTS section 10).
+const BODY_SETTLING: f64 = 1.0;
 
 /// Everything the dynamics need to know about a car.
 #[derive(Clone, Debug, PartialEq)]
@@ -116,6 +125,11 @@ pub struct CarParams {
     pub wing_x: [f64; 2],
     /// Wing downforce terms: front, rear (negative = down).
     pub wing_z: [f64; 2],
+    /// The share of each wing's downforce the front axle carries (the
+    /// wing's lever arm about the CG against the axles'): front, rear wing.
+    pub wing_front_share: [f64; 2],
+    /// Each wing's height (`zpos`), m: its drag's lever arm in pitch.
+    pub wing_height: [f64; 2],
     /// Full brake torque per wheel, N m: front, rear.
     pub brake_torque: [f64; 2],
     /// Steering lock, rad.
@@ -227,6 +241,8 @@ pub struct CarSpec {
     pub clift: [f64; 2],
     /// Wings: (area m^2, angle rad), front then rear.
     pub wings: [[f64; 2]; 2],
+    /// Wings' `xpos` and `zpos`, m, front then rear.
+    pub wing_pos: [[f64; 2]; 2],
     /// `Front Axle/xpos`, `Rear Axle/xpos`, m.
     pub axle_xpos: [f64; 2],
     /// Roll centre heights, m: front, rear.
@@ -300,6 +316,7 @@ impl CarSpec {
             cx_area: [0.35, 1.92],
             clift: [0.69, 0.70],
             wings: [[0.25, 6f64.to_radians()], [0.7, 14f64.to_radians()]],
+            wing_pos: [[2.20, 0.04], [-2.01, 0.99]],
             axle_xpos: [1.22, -1.42],
             roll_centre: [0.07, 0.09],
             wheel_ypos: [0.84, 0.80],
@@ -387,6 +404,7 @@ impl CarSpec {
         c.clift = [num("Aerodynamics", "front Clift", c.clift[0], LIFT)?, num("Aerodynamics", "rear Clift", c.clift[1], LIFT)?];
         for (k, wing) in ["Front Wing", "Rear Wing"].iter().enumerate() {
             c.wings[k] = [num(wing, "area", c.wings[k][0], AREA)?, num(wing, "angle", c.wings[k][1], ANGLE)?];
+            c.wing_pos[k] = [num(wing, "xpos", c.wing_pos[k][0], POSITION)?, num(wing, "zpos", c.wing_pos[k][1], HEIGHT)?];
         }
         for (k, axle) in ["Front Axle", "Rear Axle"].iter().enumerate() {
             c.axle_xpos[k] = num(axle, "xpos", c.axle_xpos[k], POSITION)?;
@@ -470,6 +488,9 @@ impl CarParams {
         let (fwx, fwz) = wing(c.wings[0]);
         let (rwx, rwz) = wing(c.wings[1]);
         let weight0 = [c.mass * g * c.front_weight / 2.0, c.mass * g * (1.0 - c.front_weight) / 2.0];
+        // A wing behind the rear axle loads it by more than its downforce
+        // and lifts the front (car.cpp's pitch moments about the CG).
+        let front_share = |[xpos, _]: [f64; 2]| (xpos - c.axle_xpos[1]) / wheelbase;
         let [rep, pressure] = c.brake_system;
         let brake = |k: usize, share: f64| {
             let [diam, area, bmu] = c.brakes[k];
@@ -493,7 +514,7 @@ impl CarParams {
             dampers: c.dampers,
             tyre_radius: c.tyres.map(|[rim, width, ratio]| rim / 2.0 + width * ratio),
             tyre_mu: mu,
-            tyre_bce: [MEASURED_STIFFNESS * stiffness / pacejka_c, pacejka_c, 0.7],
+            tyre_bce: [stiffness / pacejka_c, pacejka_c, 0.7],
             load_factor: [0.8, 1.6],
             op_load: weight0.map(|w| 1.2 * w),
             camber_factor: c.camber.map(camber),
@@ -512,6 +533,8 @@ impl CarParams {
             clift: c.clift,
             wing_x: [fwx, rwx],
             wing_z: [fwz, rwz],
+            wing_front_share: c.wing_pos.map(front_share),
+            wing_height: c.wing_pos.map(|[_, zpos]| zpos),
             brake_torque: [brake(0, rep), brake(1, 1.0 - rep)],
             steer_lock: c.steer[0],
             steer_rate: c.steer[1],
@@ -590,6 +613,24 @@ pub struct Car {
     /// Road bump height under each wheel at the last step, m (NaN before
     /// the first): its rate drives the dampers.
     last_bump: [f64; 4],
+    /// The load the bumps have added to each wheel on average, N, which
+    /// the body takes back by settling (see [`BODY_SETTLING`]).
+    bump_bias: [f64; 4],
+    /// What each tyre had at the last step: FL, FR, RL, RR.
+    pub wheels: [WheelState; 4],
+}
+
+/// One tyre at the last physics step, in the units of TORCS's
+/// `_reaction`, `_wheelSlipSide` and `_wheelSlipAccel` (to compare with
+/// the SCR robot's `SCR_TELEMETRY`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WheelState {
+    /// Load, N.
+    pub load: f64,
+    /// Sine of the slip angle times the wheel's speed, m/s.
+    pub slip_side: f64,
+    /// Longitudinal slip times the wheel's speed, m/s.
+    pub slip_accel: f64,
 }
 
 /// Where a wheel touches the road, looked up once per control tick
@@ -705,6 +746,8 @@ impl Car {
             last_total: [0.0; 2],
             last_axle_fy: [0.0; 2],
             last_bump: [f64::NAN; 4],
+            bump_bias: [0.0; 4],
+            wheels: [WheelState::default(); 4],
         }
     }
 
@@ -876,11 +919,19 @@ impl Car {
         let cos_beta = if speed > 0.0 { (vx / speed).max(0.0) } else { 0.0 };
         let lift = [-p.clift[0] * v2 * hm * cos_beta, -p.clift[1] * v2 * hm * cos_beta];
         let forward = if vx > 0.0 { 1.0 } else { 0.0 };
-        let wing_fz = [p.wing_z[0] * v2 * forward, p.wing_z[1] * v2 * forward];
-        let drag = -vx.signum() * p.drag * v2 * (1.0 + self.damage / 10000.0)
-            + (p.wing_x[0] + p.wing_x[1]) * v2 * forward * (1.0 + self.damage / 10000.0);
-        // Downforce per axle (positive = pushing down).
-        let down = [-(lift[0] + wing_fz[0]), -(lift[1] + wing_fz[1])];
+        let wing_down = p.wing_z.map(|kz| -kz * v2 * forward);
+        let wing_drag = p.wing_x.map(|kx| -kx * v2 * forward * (1.0 + self.damage / 10000.0));
+        let drag = -vx.signum() * p.drag * v2 * (1.0 + self.damage / 10000.0) - (wing_drag[0] + wing_drag[1]);
+        // Downforce per axle (positive = pushing down): the ground effect at
+        // each axle, each wing's by its lever arms, and the wings' drag
+        // times their height, which car.cpp adds to the pitch moment with
+        // the sign of a nose-down moment (the physical one would lift it).
+        let front_wings = wing_down[0] * p.wing_front_share[0] + wing_down[1] * p.wing_front_share[1];
+        let pitch = (wing_drag[0] * p.wing_height[0] + wing_drag[1] * p.wing_height[1]) / p.wheelbase;
+        let down = [
+            -lift[0] + front_wings + pitch,
+            -lift[1] + wing_down[0] + wing_down[1] - front_wings - pitch,
+        ];
 
         // The road's slope under the car: gravity presses it into the road
         // by its cosines and pulls it downhill and down the banking in the
@@ -919,16 +970,28 @@ impl Car {
         // while the body, far slower, does not, so a bump loads its spring and
         // damper on top of the quasi-static load (the two never pull). A
         // wheel with mass that flies over short bumps (tried, TORCS's 20 kg)
-        // took g-track-1 further from TORCS: +2.2 % against -0.7 %.
+        // took g-track-1 further from TORCS: +2.2 % against -0.7 %. On
+        // average the bumps add no load (see BODY_SETTLING).
         let yaw_cs = (self.yaw.cos(), self.yaw.sin());
         for (i, contact) in contacts.iter().enumerate() {
             let bump = self.bump(i, contact, yaw_cs);
-            let rate = if self.last_bump[i].is_nan() { 0.0 } else { (bump - self.last_bump[i]) / DT };
+            let first = self.last_bump[i].is_nan();
+            let rate = if first { 0.0 } else { (bump - self.last_bump[i]) / DT };
             self.last_bump[i] = bump;
-            if bump != 0.0 || rate != 0.0 {
+            let extra = if bump != 0.0 || rate != 0.0 {
                 let b = p.bellcrank;
-                let extra = p.wheel_rate * bump + b * damper_force(&p.dampers[i / 2], b * rate);
-                fz[i] = (fz[i] + extra).max(0.0);
+                p.wheel_rate * bump + b * damper_force(&p.dampers[i / 2], b * rate)
+            } else {
+                0.0
+            };
+            if first {
+                // A car set down on the road has settled on its springs.
+                self.bump_bias[i] = extra;
+            }
+            if extra != 0.0 || self.bump_bias[i] != 0.0 {
+                let settled = fz[i];
+                fz[i] = (settled + extra - self.bump_bias[i]).max(0.0);
+                self.bump_bias[i] += (fz[i] - settled) * DT / BODY_SETTLING;
             }
         }
 
@@ -958,6 +1021,8 @@ impl Car {
             let sa = vn.atan2(vt.abs().max(1e-3));
             let sy = sa.sin();
             let s = sx.hypot(sy);
+            let wheel_speed = wv[0].hypot(wv[1]);
+            self.wheels[i] = WheelState { load: fz[i], slip_side: sy * wheel_speed, slip_accel: sx * wheel_speed };
             let (mut ft, mut fn_) = (0.0, 0.0);
             if s > 1e-9 && fz[i] > 0.0 {
                 let s1 = s.min(1.5);

@@ -9,27 +9,40 @@ use tests::{
 };
 
 /// The drift off the centre line, stretch by stretch (50 m), against
-/// TORCS's. Measured: 0.008 apart on average over the lap, 0.042 at worst
-/// (turn 3's radius-60 m left at 1,250 m); with wheel.cpp's cornering
-/// stiffness as it reads, 0.026 and 0.126 (TORCS's car drifting to -0.98
-/// at 1,200 m, the simulator's to -0.85: RESULTS section 9). The bars
-/// fail at a change of half that gap.
+/// TORCS's: at 100 km/h over the lap, at 120 km/h, where both cars leave
+/// the track in turn 3 (the radius-60 m left at 1,100-1,250 m), over the
+/// stretches both stay on it. Measured: 100 km/h 0.008 apart on average,
+/// 0.042 at worst (1,200 m); 120 km/h 0.013 and 0.069 (1,450 m, just after
+/// turn 3). The simulator before its bumps' loads averaged out (RESULTS
+/// section 10): 0.054 and 0.348 at 120 km/h, and 0.008 / 0.042 at 100 km/h
+/// only with its cornering stiffness lowered to 0.9 of wheel.cpp's. The
+/// bars fail at a change of half those gaps.
 #[test]
-fn cornering_at_100_kmh_drifts_as_in_torcs() {
-    if !torcs::available("cornering_at_100_kmh_drifts_as_in_torcs") {
+fn cornering_drifts_as_in_torcs_up_to_the_limit() {
+    if !torcs::available("cornering_drifts_as_in_torcs_up_to_the_limit") {
         return;
     }
-    let driver = SteadySpeedDriver { target_kmh: 100.0 };
-    let real = stretches(&drive::in_torcs("g-track-1", 1, 3661, |s| driver.act(s)), 50.0);
-    let ours = stretches(&drive::in_sim("g-track-1", 1, |s| driver.act(s)), 50.0);
-    assert!(real.len() > 40 && real.len() == ours.len(), "stretches: TORCS {}, simulator {}", real.len(), ours.len());
-    let gaps: Vec<f32> = real.iter().zip(&ours).map(|(t, s)| (s.mean_track_pos - t.mean_track_pos).abs()).collect();
-    let mean = gaps.iter().sum::<f32>() / gaps.len() as f32;
-    let (worst, at) = gaps.iter().zip(&real).map(|(g, t)| (*g, t.from_m)).fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
-    eprintln!("trackPos apart: mean {mean:.3}, worst {worst:.3} at {at} m");
-    assert!(mean <= 0.02, "mean {mean:.3} apart");
-    assert!(worst <= 0.08, "{worst:.3} apart at {at} m");
-    for (t, s) in real.iter().zip(&ours) {
-        assert!((s.mean_kmh - t.mean_kmh).abs() <= 3.0, "at {} m: {:.1} km/h against TORCS's {:.1}", t.from_m, s.mean_kmh, t.mean_kmh);
+    // (speed, only the stretches both cars stay on the track through, bars)
+    let cases = [(100.0, false, 0.02, 0.08), (120.0, true, 0.03, 0.15)];
+    for (k, (kmh, on_track_only, mean_bar, worst_bar)) in cases.into_iter().enumerate() {
+        let driver = SteadySpeedDriver { target_kmh: kmh };
+        let real = stretches(&drive::in_torcs("g-track-1", 1, 3661 + k as u16, |s| driver.act(s)), 50.0);
+        let ours = stretches(&drive::in_sim("g-track-1", 1, |s| driver.act(s)), 50.0);
+        assert!(real.len() > 40 && real.len() == ours.len(), "stretches: TORCS {}, simulator {}", real.len(), ours.len());
+        let compared: Vec<(f32, f32)> = real
+            .iter()
+            .zip(&ours)
+            .filter(|(t, s)| !on_track_only || t.max_abs_track_pos.max(s.max_abs_track_pos) <= 1.0)
+            .map(|(t, s)| ((s.mean_track_pos - t.mean_track_pos).abs(), t.from_m))
+            .collect();
+        assert!(compared.len() > 30, "{kmh} km/h: {} stretches on the track", compared.len());
+        let mean = compared.iter().map(|c| c.0).sum::<f32>() / compared.len() as f32;
+        let (worst, at) = compared.iter().fold((0.0, 0.0), |a, &b| if b.0 > a.0 { b } else { a });
+        eprintln!("{kmh} km/h: trackPos apart over {} stretches: mean {mean:.3}, worst {worst:.3} at {at} m", compared.len());
+        assert!(mean <= mean_bar, "{kmh} km/h: mean {mean:.3} apart");
+        assert!(worst <= worst_bar, "{kmh} km/h: {worst:.3} apart at {at} m");
+        for (t, s) in real.iter().zip(&ours) {
+            assert!((s.mean_kmh - t.mean_kmh).abs() <= 3.0, "{kmh} km/h at {} m: {:.1} km/h against TORCS's {:.1}", t.from_m, s.mean_kmh, t.mean_kmh);
+        }
     }
 }

@@ -10,9 +10,13 @@ use tests::{
 };
 
 /// Both laps within 1 % on the three tracks of issue 14's table. Measured
-/// (2 laps): g-track-1 +0.44 / +0.83 %, e-track-4 -0.14 / -0.04 %, forza
-/// +0.30 / +0.45 % (with wheel.cpp's cornering stiffness as it reads:
-/// -0.47 / +0.36, -0.17 / -0.08, +0.13 / +0.33 %; before the clutch
+/// (2 laps): g-track-1 -0.90 / +0.20 %, e-track-4 -0.22 / -0.08 %, forza
+/// -0.01 / +0.33 %. g-track-1's first lap hinges on when the client gets
+/// out of a 2nd-3rd shift dither at 80 km/h (at 250 m in the simulator,
+/// 330 m in TORCS): -0.2 to -1.5 % for body settling times of 0.2-1 s
+/// (`sim/src/car.rs` BODY_SETTLING; RESULTS section 10). (Before the bumps'
+/// loads averaged out, with the cornering stiffness at 0.9 of wheel.cpp's:
+/// +0.44 / +0.83, -0.14 / -0.04, +0.30 / +0.45 %; before the clutch
 /// release followed TORCS's order: -0.11 / +0.36, -0.20 / -0.08,
 /// +0.09 / +0.35 %; forza's lap 2 was +1.99 % before the rolling
 /// resistance's yaw damping: a run onto the grass, whose rolling

@@ -90,6 +90,10 @@ struct Settings {
     long base_port = 3001, timeout_us = 10000, identify_timeout_s = 0;
     bool noisy = false;
     unsigned long seed = 0;
+    /* SCR_TELEMETRY=FILE: one line per tick of what the simulation keeps
+     * from the client (wheel loads, slips), to compare against the
+     * project's simulator; nothing an SCR client can see. */
+    FILE *telemetry = nullptr;
 };
 Settings settings;
 
@@ -100,6 +104,24 @@ void load_settings() {
     settings.noisy = env_long("SCR_NOISY", 0) != 0;
     settings.seed = (unsigned long)env_long("SCR_SEED", 0);
     noise_rng.seed(settings.seed);
+    const char *telemetry = getenv("SCR_TELEMETRY");
+    if (telemetry && *telemetry && !settings.telemetry) {
+        settings.telemetry = fopen(telemetry, "w");
+        if (!settings.telemetry) perror(telemetry);
+    }
+}
+
+/* Time, distance from the start, speed and acceleration in the car's frame,
+ * yaw rate, then per wheel (front right, front left, rear right, rear left):
+ * load (N), side and longitudinal slip speeds (m/s), spin (rad/s). */
+void log_telemetry(tCarElt *car, tSituation *s) {
+    FILE *f = settings.telemetry;
+    fprintf(f, "%.3f %.3f %.4f %.4f %.4f %.4f %.5f", s->currentTime, car->_distFromStartLine, car->_speed_x,
+            car->_speed_y, car->_accel_x, car->_accel_y, car->_yaw_rate);
+    for (int i = 0; i < 4; i++)
+        fprintf(f, " %.1f %.4f %.4f %.3f", car->_reaction[i], car->_wheelSlipSide(i), car->_wheelSlipAccel(i),
+                car->_wheelSpinVel(i));
+    fputc('\n', f);
 }
 
 double wrap_pi(double a) {
@@ -460,6 +482,7 @@ void drive(int index, tCarElt *car, tSituation *s) {
     memset(&car->ctrl, 0, sizeof car->ctrl);
     car->_brakeCmd = 1.0f;
     if (c.restarting) return; /* the race is ending: the client waits for the next */
+    if (settings.telemetry) log_telemetry(car, s);
     char buf[4096];
     sockaddr_in from{};
     Action a = c.last;
@@ -501,6 +524,7 @@ void end_race(int index, tCarElt *, tSituation *) {
 
 void shutdown(int index) {
     Client &c = clients[index];
+    if (settings.telemetry) fflush(settings.telemetry);
     if (c.identified) send_to(c, "***shutdown***");
     if (c.sock >= 0) close(c.sock);
     c = Client();
