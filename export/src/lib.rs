@@ -17,7 +17,7 @@
 //! | magic | `[u8; 8]` = `OPGDMDL\0` | reject other files before anything else |
 //! | file length | `[u8; 4]` (u32 LE, CRC included) | tell a truncated file from a corrupted one |
 //! | format version | `u16` | [`FORMAT_VERSION`] |
-//! | header | [`Header`] | obs spec, algorithm, provenance, refinement |
+//! | header | [`Header`] | obs spec, algorithm, provenance, refinement, gearbox |
 //! | networks | seq of (role, seq of (shape, weights, bias)) | weights row-major `outputs x inputs` |
 //! | CRC-32 | 4 bytes LE | appended by postcard |
 //!
@@ -53,10 +53,11 @@ use serde::{Deserialize, Serialize};
 
 /// First 8 bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"OPGDMDL\0";
-/// The layout version this crate writes. Version 2 added
-/// [`Provenance::command`]; version 1 files still load (with an empty
-/// command).
-pub const FORMAT_VERSION: u16 = 2;
+/// The layout version this crate writes. Version 3 added
+/// [`Header::gearbox`], version 2 [`Provenance::command`]; older files
+/// still load (with the gearbox they were trained with,
+/// [`Gearbox::CurrentGearRpm`], and an empty command before version 2).
+pub const FORMAT_VERSION: u16 = 3;
 /// The oldest layout version this crate reads.
 pub const OLDEST_FORMAT_VERSION: u16 = 1;
 /// Most dense layers one network may have (the runtime's fixed capacity).
@@ -187,6 +188,21 @@ pub struct Refinement {
     pub alpha: f32,
 }
 
+/// When the runtime shifts down: part of how a policy drives, so it trains
+/// and races with the same rule (`runtime::DriverConfig`). Both shift up
+/// at the same rpm.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Gearbox {
+    /// When the engine falls under a set rpm in the current gear (5,000
+    /// SCR rpm): every file before format version 3.
+    #[default]
+    CurrentGearRpm,
+    /// When the gear below would still turn the engine under a set rpm
+    /// (8,000, by car1-trb1's ratios): the engine stays near its torque
+    /// peak through corners, and no corner sits on the downshift point.
+    PowerBand,
+}
+
 /// Everything but the weights.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
 pub struct Header<'a> {
@@ -199,6 +215,8 @@ pub struct Header<'a> {
     pub provenance: Provenance<'a>,
     /// Action refinement settings.
     pub refinement: Refinement,
+    /// The downshift rule it was trained with (format version 3).
+    pub gearbox: Gearbox,
 }
 
 impl Default for Header<'_> {
@@ -208,6 +226,7 @@ impl Default for Header<'_> {
             algorithm: Algorithm::Synthetic,
             provenance: Provenance::default(),
             refinement: Refinement::default(),
+            gearbox: Gearbox::default(),
         }
     }
 }

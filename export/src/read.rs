@@ -279,6 +279,28 @@ impl State<'_, '_> {
 
 type Networks = [Option<LoadedNetwork>; 3];
 
+/// The header of format version 2: no gearbox.
+#[derive(serde::Deserialize)]
+struct HeaderV2<'a> {
+    obs_spec_version: u16,
+    algorithm: crate::Algorithm,
+    #[serde(borrow)]
+    provenance: crate::Provenance<'a>,
+    refinement: crate::Refinement,
+}
+
+impl<'a> From<HeaderV2<'a>> for Header<'a> {
+    fn from(h: HeaderV2<'a>) -> Header<'a> {
+        Header {
+            obs_spec_version: h.obs_spec_version,
+            algorithm: h.algorithm,
+            provenance: h.provenance,
+            refinement: h.refinement,
+            gearbox: crate::Gearbox::CurrentGearRpm,
+        }
+    }
+}
+
 /// The header of format version 1: a provenance without the command.
 #[derive(serde::Deserialize)]
 struct HeaderV1<'a> {
@@ -300,12 +322,13 @@ struct ProvenanceV1<'a> {
 impl<'a> From<HeaderV1<'a>> for Header<'a> {
     fn from(h: HeaderV1<'a>) -> Header<'a> {
         let p = h.provenance;
-        Header {
+        HeaderV2 {
             obs_spec_version: h.obs_spec_version,
             algorithm: h.algorithm,
             provenance: crate::Provenance { track: p.track, seed: p.seed, steps: p.steps, git_revision: p.git_revision, command: "" },
             refinement: h.refinement,
         }
+        .into()
     }
 }
 
@@ -333,6 +356,7 @@ impl<'de> Visitor<'de> for FileSeed<'_, '_, '_> {
         let version: u16 = seq.next_element()?.ok_or_else(|| malformed(self.state))?;
         let header: Header<'de> = match version {
             FORMAT_VERSION => seq.next_element()?.ok_or_else(|| malformed(self.state))?,
+            2 => seq.next_element::<HeaderV2<'de>>()?.ok_or_else(|| malformed(self.state))?.into(),
             OLDEST_FORMAT_VERSION => seq.next_element::<HeaderV1<'de>>()?.ok_or_else(|| malformed(self.state))?.into(),
             _ => return Err(self.state.fail(LoadError::UnsupportedVersion(version))),
         };

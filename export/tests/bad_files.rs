@@ -26,6 +26,7 @@ fn round_trip_keeps_header_shapes_and_weights() {
         algorithm: Algorithm::Opgd,
         provenance: Provenance { track: "g-track-1", seed: 3, steps: 5000, git_revision: "abc", command: "trainer train --track g-track-1" },
         refinement: Refinement { steps: 3, alpha: 0.05 },
+        gearbox: Gearbox::PowerBand,
         ..Header::default()
     };
     let bytes = encode(&ModelFile { header, networks: vec![policy(), q.clone()] }).unwrap();
@@ -218,14 +219,38 @@ fn encode_refuses_what_load_refuses() {
     assert!(matches!(encode(&model), Err(WriteError::Invalid(LoadError::LengthMismatch { .. }))));
 }
 
+/// A file in the current layout with `git_revision` "rev-v1", an empty
+/// command and no refinement, its body (CRC off) and where the command's
+/// length byte is: the gearbox's byte follows 5 bytes later (refinement
+/// steps 0, then alpha's 4 bytes).
+fn file_to_age() -> (Header<'static>, Vec<u8>, Vec<u8>, usize) {
+    let header = Header { provenance: Provenance { track: "t", seed: 1, steps: 2, git_revision: "rev-v1", command: "" }, ..Header::default() };
+    let bytes = encode(&ModelFile { header, networks: vec![policy()] }).unwrap();
+    let body = bytes[..bytes.len() - 4].to_vec();
+    let at = body.windows(6).position(|w| w == b"rev-v1").unwrap() + 6;
+    (header, bytes, body, at)
+}
+
+#[test]
+fn a_version_2_file_loads_with_the_gearbox_it_was_trained_with() {
+    // Version 2 is version 3 without the gearbox.
+    let (header, bytes, mut body, at) = file_to_age();
+    assert_eq!(body.remove(at + 1 + 1 + 4), 0, "the gearbox (CurrentGearRpm)");
+    body[12] = 2;
+    let v2 = reseal(body);
+    let mut buf = vec![0.0; 4096];
+    let model = load(&v2, &mut buf).unwrap();
+    assert_eq!(model.header, header);
+    assert_eq!(model.header.gearbox, Gearbox::CurrentGearRpm);
+    assert_eq!(weights_needed(&v2).unwrap(), weights_needed(&bytes).unwrap());
+}
+
 #[test]
 fn a_version_1_file_loads_with_an_empty_command() {
     // Version 1 is version 2 without the command: an empty command is one
     // zero byte (its length) right after the git revision.
-    let header = Header { provenance: Provenance { track: "t", seed: 1, steps: 2, git_revision: "rev-v1", command: "" }, ..Header::default() };
-    let bytes = encode(&ModelFile { header, networks: vec![policy()] }).unwrap();
-    let mut body = bytes[..bytes.len() - 4].to_vec();
-    let at = body.windows(6).position(|w| w == b"rev-v1").unwrap() + 6;
+    let (header, bytes, mut body, at) = file_to_age();
+    assert_eq!(body.remove(at + 1 + 1 + 4), 0, "the gearbox");
     assert_eq!(body.remove(at), 0, "the command's length");
     body[12] = 1;
     let v1 = reseal(body);

@@ -6,6 +6,8 @@
 //! car is stuck or faces backwards, guards against NaN and out-of-range
 //! values, and focus requests.
 
+pub use export::Gearbox;
+
 use crate::{
     model::Model,
     obs::{self, ACTION_DIM},
@@ -23,9 +25,19 @@ pub const STEER_LOCK_RAD: f32 = 0.366_519;
 pub struct DriverConfig {
     /// Shift up above this SCR rpm (under the 9584 limiter, past peak torque).
     pub upshift_rpm: f32,
-    /// Shift down below this SCR rpm: low enough that the rpm after an upshift
-    /// (ratio 1.9/3.0 .. 0.77/0.9 of `upshift_rpm`) stays above it.
+    /// When to shift down; a model's file sets it ([`Driver::new`]), so a
+    /// policy races with the rule it trained with.
+    pub gearbox: Gearbox,
+    /// [`Gearbox::CurrentGearRpm`]: shift down below this SCR rpm, low
+    /// enough that the rpm after an upshift (ratio 1.9/3.0 .. 0.77/0.9 of
+    /// `upshift_rpm`) stays above it.
     pub downshift_rpm: f32,
+    /// [`Gearbox::PowerBand`]: shift down while the gear below would turn
+    /// the engine under this SCR rpm (under `upshift_rpm`, so the two
+    /// never chase each other).
+    pub power_band_rpm: f32,
+    /// Gear ratios, 1st up (car1-trb1's), for [`Gearbox::PowerBand`].
+    pub gear_ratios: [f32; 6],
     /// Highest forward gear.
     pub top_gear: i32,
     /// Ticks to hold a gear after a shift: longer than car1-trb1's 0.15 s
@@ -48,7 +60,10 @@ impl Default for DriverConfig {
     fn default() -> Self {
         DriverConfig {
             upshift_rpm: 9000.0,
+            gearbox: Gearbox::CurrentGearRpm,
             downshift_rpm: 5000.0,
+            power_band_rpm: 8000.0,
+            gear_ratios: [3.0, 1.9, 1.4, 1.1, 0.9, 0.77],
             top_gear: 6,
             shift_hold_ticks: 12,
             stuck_ticks: 25,
@@ -90,8 +105,12 @@ pub struct Driver<'m> {
 }
 
 impl<'m> Driver<'m> {
-    /// A driver with a model, or the built-in controller with `None`.
-    pub fn new(model: Option<Model<'m>>, config: DriverConfig) -> Self {
+    /// A driver with a model, or the built-in controller with `None`. A
+    /// model brings its file's gearbox.
+    pub fn new(model: Option<Model<'m>>, mut config: DriverConfig) -> Self {
+        if let Some(m) = &model {
+            config.gearbox = m.header.gearbox;
+        }
         Driver {
             model,
             config,
@@ -255,7 +274,7 @@ impl<'m> Driver<'m> {
         } else if self.since_shift > c.shift_hold_ticks {
             if s.rpm > c.upshift_rpm && gear < c.top_gear {
                 gear += 1;
-            } else if s.rpm < c.downshift_rpm && gear > 1 {
+            } else if gear > 1 && self.shift_down(s.rpm, gear) {
                 gear -= 1;
             }
         }
@@ -264,6 +283,19 @@ impl<'m> Driver<'m> {
         }
         self.gear = gear;
         gear
+    }
+
+    /// Whether to leave `gear` (2 or higher) for the one below at `rpm`.
+    fn shift_down(&self, rpm: f32, gear: i32) -> bool {
+        let c = &self.config;
+        match c.gearbox {
+            Gearbox::CurrentGearRpm => rpm < c.downshift_rpm,
+            Gearbox::PowerBand => {
+                let r = &c.gear_ratios;
+                let g = (gear as usize).min(r.len());
+                rpm * r[g - 2] / r[g - 1] < c.power_band_rpm
+            }
+        }
     }
 }
 
@@ -311,6 +343,24 @@ mod tests {
         let down = gears(&mut d, &moving(30.0, 3000.0), 3 * hold);
         assert_eq!(*down.last().unwrap(), 1);
         assert!(down.windows(2).all(|w| w[0] - w[1] <= 1), "one gear at a time: {down:?}");
+    }
+
+    #[test]
+    fn the_power_band_gearbox_shifts_down_while_the_gear_below_stays_under_its_rpm() {
+        // In 4th at 5,700 rpm: 3rd would turn 5,700 x 1.4 / 1.1 = 7,255.
+        let adopt_4th = |gearbox| {
+            let mut d = Driver::new(None, DriverConfig { gearbox, ..DriverConfig::default() });
+            d.tick(&Sensors { gear: 4, ..moving(130.0, 5700.0) });
+            d
+        };
+        let mut current = adopt_4th(Gearbox::CurrentGearRpm);
+        assert_eq!(current.tick(&moving(130.0, 5700.0)).gear, 4, "over 5,000 rpm: stays");
+        let mut power = adopt_4th(Gearbox::PowerBand);
+        let hold = DriverConfig::default().shift_hold_ticks as usize;
+        let down = gears(&mut power, &moving(130.0, 5700.0), hold);
+        assert!(down.iter().all(|&g| g == 3), "3rd would stay under 8,000 rpm: {down:?}");
+        // In 3rd at 7,255 rpm, 2nd would turn 9,846: stays.
+        assert!(gears(&mut power, &moving(130.0, 7255.0), hold + 2).iter().all(|&g| g == 3));
     }
 
     #[test]

@@ -44,35 +44,55 @@ impl SteadySpeedDriver {
 pub struct Stretch {
     /// Start, m from the line.
     pub from_m: f32,
+    /// The lap's clock when the car entered the stretch, s.
+    pub entered_s: f32,
     /// Mean speed, km/h.
     pub mean_kmh: f32,
     /// Mean `trackPos`.
     pub mean_track_pos: f32,
     /// Largest |`trackPos`|.
     pub max_abs_track_pos: f32,
+    /// Lowest forward gear driven in it.
+    pub min_gear: i32,
 }
 
 /// The first lap of a stream cut into `length_m` stretches by
 /// `distFromStart` (the lap from the start line on; the grid's run-up before
 /// the line is left out).
 pub fn stretches(stream: &[(Sensors, Action)], length_m: f32) -> Vec<Stretch> {
+    lap_stretches(stream, 1, length_m)
+}
+
+/// Lap `lap` (1 = the first from the start line) of a stream cut into
+/// `length_m` stretches by `distFromStart`.
+pub fn lap_stretches(stream: &[(Sensors, Action)], lap: u32, length_m: f32) -> Vec<Stretch> {
+    let mut done = 0;
+    let mut last_lap_time = 0.0;
     let lap: Vec<&Sensors> = stream
         .iter()
         .map(|(s, _)| s)
         .skip_while(|s| s.dist_raced <= 0.0 || s.dist_from_start > s.dist_raced)
-        .take_while(|s| s.last_lap_time == 0.0)
+        .filter(|s| {
+            if s.last_lap_time != last_lap_time {
+                done += 1;
+                last_lap_time = s.last_lap_time;
+            }
+            done + 1 == lap
+        })
         .collect();
     let mut out: Vec<(Stretch, u32)> = Vec::new();
     for s in lap {
         let k = (s.dist_from_start / length_m) as usize;
         while out.len() <= k {
             let from_m = out.len() as f32 * length_m;
-            out.push((Stretch { from_m, mean_kmh: 0.0, mean_track_pos: 0.0, max_abs_track_pos: 0.0 }, 0));
+            let entered_s = s.cur_lap_time;
+            out.push((Stretch { from_m, entered_s, mean_kmh: 0.0, mean_track_pos: 0.0, max_abs_track_pos: 0.0, min_gear: 7 }, 0));
         }
         let (st, n) = &mut out[k];
         st.mean_kmh += s.speed_x;
         st.mean_track_pos += s.track_pos;
         st.max_abs_track_pos = st.max_abs_track_pos.max(s.track_pos.abs());
+        st.min_gear = st.min_gear.min(s.gear.max(1));
         *n += 1;
     }
     out.into_iter()

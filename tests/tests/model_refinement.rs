@@ -84,3 +84,23 @@ fn other_obs_spec_is_refused() {
     let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
     assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::ObsSpec(2));
 }
+
+#[test]
+fn a_model_drives_with_the_gearbox_it_was_trained_with() {
+    use runtime::{driver::Gearbox, Driver, DriverConfig};
+    for gearbox in [Gearbox::CurrentGearRpm, Gearbox::PowerBand] {
+        let header = Header { gearbox, ..Header::default() };
+        let file = export::encode(&ModelFile { header, networks: vec![constant_policy()] }).unwrap();
+        let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+        let model = Model::load(&file, &mut buf).unwrap();
+        // Whatever the caller's config says, the file's rule drives.
+        let config = DriverConfig { gearbox: Gearbox::PowerBand, ..DriverConfig::default() };
+        assert_eq!(Driver::new(Some(model), config).config().gearbox, gearbox);
+    }
+    // The shipped models predate the field: they keep the rule they were trained with.
+    for path in ["models/g-track-1.model", "models/generalist.model"] {
+        let file = std::fs::read(tests::torcs::root().join(path)).unwrap();
+        let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+        assert_eq!(Model::load(&file, &mut buf).unwrap().header.gearbox, Gearbox::CurrentGearRpm, "{path}");
+    }
+}

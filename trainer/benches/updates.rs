@@ -158,6 +158,7 @@ fn bench_model() -> (Vec<u8>, String) {
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,
+        gearbox: export::Gearbox::CurrentGearRpm,
         command: String::new(),
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())

@@ -31,6 +31,7 @@ use std::{sync::Arc, time::Duration};
 use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig};
 use runtime::{
+    driver::Gearbox,
     obs::{self, ACTION_DIM, OBS_DIM},
     scr::{Init, ServerMessage},
     Action, Driver, DriverConfig, Sensors,
@@ -95,6 +96,10 @@ pub struct Rules {
     /// for speed along the track and against sliding.
     #[serde(default = "design_centre_weight")]
     pub centre_weight: f32,
+    /// When the runtime shifts down (runs before it existed: the current
+    /// gear's rpm).
+    #[serde(default)]
+    pub gearbox: Gearbox,
 }
 
 /// What a tick earns, in km/h (the units of `speedX`).
@@ -139,6 +144,7 @@ impl Rules {
             random_starts: 0.0,
             reward: Reward::GymTorcs,
             centre_weight: 1.0,
+            gearbox: Gearbox::CurrentGearRpm,
         };
 }
 
@@ -260,7 +266,7 @@ impl SimEnv {
         SimEnv {
             sessions: tracks.into_iter().map(|t| Session::new(SessionConfig::new(t))).collect(),
             session: 0,
-            driver: driver(),
+            driver: driver(rules.gearbox),
             sensors: Sensors::IDLE,
             episode: Episode::new(rules, &Sensors::IDLE),
         }
@@ -272,8 +278,10 @@ impl SimEnv {
     }
 }
 
-fn driver() -> Driver<'static> {
-    Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() })
+/// The runtime's driver for the policy's pedals: gear, clutch and focus as
+/// the bot will drive them.
+fn driver(gearbox: Gearbox) -> Driver<'static> {
+    Driver::new(None, DriverConfig { angles: SCR_FAN, gearbox, ..DriverConfig::default() })
 }
 
 impl Env for SimEnv {
@@ -364,7 +372,7 @@ impl ScrEnv {
         };
         Ok(ScrEnv {
             client: Client::connect(config)?,
-            driver: driver(),
+            driver: driver(rules.gearbox),
             sensors: Sensors::IDLE,
             episode: Episode::new(rules, &Sensors::IDLE),
             identified: false,

@@ -212,6 +212,14 @@ struct TrainArgs {
     /// track's width, for pace: docs/RESULTS.md section 8)
     #[arg(long, default_value_t = 1.0)]
     centre_weight: f32,
+    /// When the runtime shifts down, in training and in the model file:
+    /// current-gear-rpm (under 5,000 rpm in the current gear: every model
+    /// before format version 3) or power-band (while the gear below stays
+    /// under 8,000 rpm: the engine near its torque peak through corners,
+    /// and no corner on the downshift point; two seeds each on g-track-1
+    /// came out level, docs/RESULTS.md section 10)
+    #[arg(long, default_value = "current-gear-rpm", value_parser = gearbox)]
+    gearbox: export::Gearbox,
     /// Discount per decision (0.995 per 2-tick decision looks as far ahead,
     /// about 8 s, as 0.99 per 4 ticks; DDPG-Keras-Torcs: 0.99 per tick).
     #[arg(long, default_value_t = 0.995)]
@@ -510,7 +518,16 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         refine_steps: a.refine_steps,
         reward: a.reward,
         centre_weight: a.centre_weight,
+        gearbox: a.gearbox,
         command: command_line(),
+    }
+}
+
+fn gearbox(name: &str) -> Result<export::Gearbox, String> {
+    match name {
+        "power-band" => Ok(export::Gearbox::PowerBand),
+        "current-gear-rpm" => Ok(export::Gearbox::CurrentGearRpm),
+        _ => Err("power-band or current-gear-rpm".into()),
     }
 }
 

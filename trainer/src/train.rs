@@ -140,6 +140,10 @@ pub struct TrainConfig {
     /// (`env::Rules::centre_weight`; 1: the design's).
     #[serde(default = "env::design_centre_weight")]
     pub centre_weight: f32,
+    /// When the runtime shifts down, in training and in the model file
+    /// (runs before it existed: the current gear's rpm).
+    #[serde(default)]
+    pub gearbox: export::Gearbox,
     /// The command line that started the run (the model file's
     /// provenance; empty when a program built the config).
     #[serde(default)]
@@ -170,6 +174,7 @@ impl TrainConfig {
             random_starts: self.random_starts,
             reward: self.reward,
             centre_weight: self.centre_weight,
+            gearbox: self.gearbox,
         }
     }
 
@@ -343,6 +348,7 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
         algorithm: agent.algorithm(),
         provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git, command: &config.command },
         refinement: Refinement { steps: if config.algo == Algo::Opgd { config.refine_steps } else { 0 }, alpha: 0.05 },
+        gearbox: config.gearbox,
     };
     let mut networks = agent.export();
     networks[0] = crate::agent::policy_network(policy);

@@ -70,6 +70,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,
+        gearbox: export::Gearbox::CurrentGearRpm,
         command: String::new(),
     }
 }
@@ -662,7 +663,14 @@ fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     let dir = run_dir("tracks");
     let tracks = "opgd-oval,opgd-speedway";
     let command = format!("trainer train --track {tracks} --reward progress");
-    let config = TrainConfig { track: tracks.into(), eval_every: 300, reward: trainer::env::Reward::Progress, command: command.clone(), ..small(Algo::Opgd, 600) };
+    let config = TrainConfig {
+        track: tracks.into(),
+        eval_every: 300,
+        reward: trainer::env::Reward::Progress,
+        gearbox: export::Gearbox::PowerBand,
+        command: command.clone(),
+        ..small(Algo::Opgd, 600)
+    };
     let outcome = train(&config, &dir, false, Device::Cpu, true).unwrap();
     let bytes = read(&outcome.model);
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
@@ -670,6 +678,7 @@ fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     assert_eq!(model.header.provenance.track, tracks, "the file names every track it trained on");
     assert_eq!(model.header.provenance.command, command);
     assert_eq!(model.header.provenance.git_revision, trainer::train::git_revision());
+    assert_eq!(model.header.gearbox, export::Gearbox::PowerBand, "the file drives with the gearbox it trained with");
     let evals = std::fs::read_to_string(dir.join("evals.csv")).unwrap();
     assert_eq!(evals.lines().count(), 3, "a header and 2 evaluations: {evals}");
     assert!(dir.join("best.model").exists());
