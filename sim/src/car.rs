@@ -45,7 +45,7 @@ const RELEASE_ACCEL: f64 = 0.1;
 /// a wheel's load stops at 0), and the simulator, which has no body heave or
 /// pitch, takes that mean back over this time. Measured against the SCR
 /// robot's telemetry (`tyre_telemetry`, g-track-1 at 120 km/h): without it
-/// the front wheels carried 0.7 kN more than TORCS's and the rear 0.3 kN
+/// the front axle carried 0.8 kN more than TORCS's and the rear 0.5 kN
 /// less, an understeer deficit that a cornering stiffness of 0.9 of
 /// wheel.cpp's had stood in for; with it each wheel's mean load is within
 /// 2 % of TORCS's and the slip angles match with wheel.cpp's stiffness.
