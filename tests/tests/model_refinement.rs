@@ -97,10 +97,16 @@ fn a_model_drives_with_the_gearbox_it_was_trained_with() {
         let config = DriverConfig { gearbox: Gearbox::PowerBand, ..DriverConfig::default() };
         assert_eq!(Driver::new(Some(model), config).config().gearbox, gearbox);
     }
-    // The shipped models predate the field: they keep the rule they were trained with.
-    for path in ["models/g-track-1.model", "models/generalist.model"] {
+    // The shipped models before the field keep the rule they were trained
+    // with; the power-band candidate says so in its header.
+    let shipped = [
+        ("models/g-track-1.model", Gearbox::CurrentGearRpm),
+        ("models/generalist.model", Gearbox::CurrentGearRpm),
+        ("models/g-track-1-power-band.model", Gearbox::PowerBand),
+    ];
+    for (path, gearbox) in shipped {
         let file = std::fs::read(tests::torcs::root().join(path)).unwrap();
         let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
-        assert_eq!(Model::load(&file, &mut buf).unwrap().header.gearbox, Gearbox::CurrentGearRpm, "{path}");
+        assert_eq!(Model::load(&file, &mut buf).unwrap().header.gearbox, gearbox, "{path}");
     }
 }
