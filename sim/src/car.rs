@@ -989,9 +989,9 @@ impl Car {
                 self.bump_bias[i] = extra;
             }
             if extra != 0.0 || self.bump_bias[i] != 0.0 {
-                let settled = fz[i];
-                fz[i] = (settled + extra - self.bump_bias[i]).max(0.0);
-                self.bump_bias[i] += (fz[i] - settled) * DT / BODY_SETTLING;
+                let quasi_static = fz[i];
+                fz[i] = (quasi_static + extra - self.bump_bias[i]).max(0.0);
+                self.bump_bias[i] += (fz[i] - quasi_static) * DT / BODY_SETTLING;
             }
         }
 

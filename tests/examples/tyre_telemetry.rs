@@ -10,10 +10,8 @@
 //! Distances are from the grid. TRACK defaults to g-track-1, the driver to 120 km/h, the stretches to the
 //! whole lap, 50 m long; TORCS must be built (`make torcs`).
 
-use std::sync::Arc;
-
 use runtime::{Action, Sensors};
-use sim::{reference::ReferenceDriver, Session, SessionConfig, Track};
+use sim::reference::ReferenceDriver;
 use tests::{cornering::SteadySpeedDriver, drive, torcs, traction::TractionControlDriver};
 
 /// Per tick: distance from the grid, then the columns of [`COLUMNS`].
@@ -100,13 +98,9 @@ fn new_driver(name: &str) -> Box<dyn FnMut(&Sensors) -> Action> {
     }
 }
 
-fn sim_rows(track: &str, mut act: Box<dyn FnMut(&Sensors) -> Action>) -> Vec<Row> {
-    let track = Arc::new(Track::load(track).unwrap_or_else(|e| panic!("{track}: {e}")));
-    let mut session = Session::new(SessionConfig::new(track));
-    let mut s = session.reset(1);
+fn sim_rows(track: &str, act: Box<dyn FnMut(&Sensors) -> Action>) -> Vec<Row> {
     let mut rows = Vec::new();
-    while session.laps(0) < 1 && rows.len() < 60_000 {
-        s = session.step(&act(&s));
+    drive::in_sim_watching(track, 1, act, |session, s| {
         let car = &session.cars()[0];
         let w = TORCS_ORDER.map(|i| car.wheels[i]);
         let mut cols = vec![f64::from(s.speed_x), car.local_velocity()[1], car.yaw_rate];
@@ -114,7 +108,7 @@ fn sim_rows(track: &str, mut act: Box<dyn FnMut(&Sensors) -> Action>) -> Vec<Row
         cols.extend(w.iter().map(|w| w.slip_side));
         cols.extend(w.iter().map(|w| w.slip_accel));
         rows.push((f64::from(s.dist_raced), cols));
-    }
+    });
     rows
 }
 

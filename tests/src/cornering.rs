@@ -86,7 +86,7 @@ pub fn lap_stretches(stream: &[(Sensors, Action)], lap: u32, length_m: f32) -> V
         while out.len() <= k {
             let from_m = out.len() as f32 * length_m;
             let entered_s = s.cur_lap_time;
-            out.push((Stretch { from_m, entered_s, mean_kmh: 0.0, mean_track_pos: 0.0, max_abs_track_pos: 0.0, min_gear: 7 }, 0));
+            out.push((Stretch { from_m, entered_s, mean_kmh: 0.0, mean_track_pos: 0.0, max_abs_track_pos: 0.0, min_gear: i32::MAX }, 0));
         }
         let (st, n) = &mut out[k];
         st.mean_kmh += s.speed_x;

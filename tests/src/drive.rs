@@ -27,7 +27,18 @@ pub fn in_torcs(track: &str, laps: u32, port: u16, mut act: impl FnMut(&Sensors)
 }
 
 /// `act` drives `laps` laps of `track` in the simulator, in process.
-pub fn in_sim(track: &str, laps: u32, mut act: impl FnMut(&Sensors) -> Action) -> Stream {
+pub fn in_sim(track: &str, laps: u32, act: impl FnMut(&Sensors) -> Action) -> Stream {
+    in_sim_watching(track, laps, act, |_, _| {})
+}
+
+/// [`in_sim`], with `watch` shown the session and its sensors after every
+/// step (what the simulator knows and SCR does not carry).
+pub fn in_sim_watching(
+    track: &str,
+    laps: u32,
+    mut act: impl FnMut(&Sensors) -> Action,
+    mut watch: impl FnMut(&Session, &Sensors),
+) -> Stream {
     let track = Arc::new(Track::load(track).unwrap_or_else(|e| panic!("{track}: {e}")));
     let mut session = Session::new(SessionConfig::new(track));
     let mut s = session.reset(1);
@@ -36,6 +47,7 @@ pub fn in_sim(track: &str, laps: u32, mut act: impl FnMut(&Sensors) -> Action) -
         let a = act(&s);
         stream.push((s, a));
         s = session.step(&a);
+        watch(&session, &s);
         if session.laps(0) >= laps {
             break;
         }
