@@ -4,14 +4,22 @@
     scripts/race_table.py --model specialist=models/g-track-1.model \\
                           --model generalist=models/generalist.model \\
                           [--tracks g-track-1,e-track-4,forza] [--runs 3] [--grid back]
+    scripts/race_table.py --models-from runs/NAME/snapshots --tracks g-track-1 \\
+                          --runs 1 --grid front --opponents none --no-sim
 
 For every track: each model drives `--runs` races of 3 laps in real TORCS
-(`torcs/race`, with berniw and inferno in car1-trb1), and 3 laps in the
-embedded simulator (`trainer eval`, alone). A TORCS race's lap times move by
-a few tenths from run to run (the robot answers in real time), so the table
-gives each model's best lap over the runs and their spread (worst best lap
-minus best). Clean: every tick of every run with |trackPos| <= 1 and no
-damage. The robots' best laps are their best over every race on the track.
+(`torcs/race`, with berniw and inferno in car1-trb1, or --opponents), and 3
+laps in the embedded simulator (`trainer eval`, alone; not with --no-sim).
+The second form chooses among a run's snapshots (`trainer train
+--snapshots`): each is raced in TORCS, and the fastest clean one is named
+at the end.
+
+A TORCS race's lap times move by a few tenths from run to run (the robot
+answers in real time), so the table gives each model's best lap over the
+runs and their spread (worst best lap minus best). Clean: every tick of
+every run with |trackPos| <= 1 and no damage (max |trackPos| is the worst
+tick of all runs). The robots' best laps are their best over every race on
+the track (with --opponents none their columns are empty).
 
 Markdown goes to stdout (and --out), progress to stderr. Needs `make setup
 torcs`; the script builds bot and trainer (release).
@@ -29,9 +37,11 @@ TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 ROBOTS = ["berniw", "inferno"]
 
 
-def torcs_race(track, model, grid, port):
-    cmd = [os.path.join(ROOT, "torcs", "race"), "--track", track, "--laps", "3", "--opponents", ",".join(ROBOTS),
-           "--grid", grid, "--bot", BOT, "--port", str(port), "--json"]
+def torcs_race(track, model, grid, port, opponents):
+    cmd = [os.path.join(ROOT, "torcs", "race"), "--track", track, "--laps", "3", "--grid", grid,
+           "--bot", BOT, "--port", str(port), "--json"]
+    if opponents:
+        cmd += ["--opponents", ",".join(opponents)]
     if model:
         cmd += ["--model", model]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
@@ -52,6 +62,10 @@ def fmt(t):
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", action="append", default=[], metavar="NAME=FILE", help="a model to race (repeatable)")
+    p.add_argument("--models-from", metavar="DIR", help="also race every DIR/*.model, named by its file name")
+    p.add_argument("--opponents", default=",".join(ROBOTS),
+                   help="comma-separated TORCS robots, or none (default berniw,inferno)")
+    p.add_argument("--no-sim", action="store_true", help="TORCS only: no simulator laps")
     p.add_argument("--tracks", default="g-track-1,e-track-4,forza", help="comma-separated torcs-data tracks")
     p.add_argument("--runs", type=int, default=3, help="TORCS races per model and track (default 3)")
     p.add_argument("--grid", choices=["front", "back"], default="back", help="where the SCR car starts (default back)")
@@ -64,8 +78,12 @@ def main():
         if not path or not os.path.exists(path):
             sys.exit(f"race_table: --model {spec!r}: give NAME=FILE of an existing model file")
         models.append((name, path))
+    if a.models_from:
+        files = sorted(f for f in os.listdir(a.models_from) if f.endswith(".model"))
+        models += [(f[:-len(".model")], os.path.join(a.models_from, f)) for f in files]
     if not models:
-        sys.exit("race_table: give at least one --model NAME=FILE")
+        sys.exit("race_table: give at least one --model NAME=FILE or a --models-from folder with model files")
+    opponents = [] if a.opponents == "none" else a.opponents.split(",")
     # The trainer links libtorch from the project's .venv (`make setup`), as the Makefile builds it.
     venv = os.path.join(ROOT, ".venv")
     env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH_USE_PYTORCH="1",
@@ -73,20 +91,23 @@ def main():
     subprocess.run(["cargo", "build", "-q", "--release", "-p", "bot", "-p", "trainer"], check=True, cwd=ROOT, env=env)
 
     lines = [
-        f"TORCS 1.3.7 (SCR car on the {a.grid} of the grid, berniw and inferno in car1-trb1, 3 laps; "
-        f"{a.runs} races per model) and the embedded simulator (alone, 3 laps): best lap, s.",
+        f"TORCS 1.3.7 (SCR car on the {a.grid} of the grid, {' and '.join(opponents) or 'no robots'} in car1-trb1, "
+        f"3 laps; {a.runs} races per model)" + ("" if a.no_sim else " and the embedded simulator (alone, 3 laps)")
+        + ": best lap, s.",
         "",
-        "| track | berniw | inferno | policy | TORCS best lap | spread | clean in TORCS | simulator best lap | simulator - TORCS |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| track | berniw | inferno | policy | TORCS best lap | spread | clean in TORCS | max \\|trackPos\\| | "
+        "simulator best lap | simulator - TORCS |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    fastest_clean = {}
     for track in a.tracks.split(","):
         robots = {r: None for r in ROBOTS}
         rows = []
         for name, path in models:
-            bests, clean = [], True
+            bests, clean, worst_pos = [], True, 0.0
             for run in range(a.runs):
                 print(f"race_table: {track}, {name}, race {run + 1} of {a.runs}", file=sys.stderr)
-                race = torcs_race(track, path, a.grid, a.port)
+                race = torcs_race(track, path, a.grid, a.port, opponents)
                 for r in race["results"]:
                     if r["module"] in robots and r["best_lap_s"] > 0:
                         best = robots[r["module"]]
@@ -97,19 +118,29 @@ def main():
                 ours = next((r for r in race["results"] if r["module"] == "scr"), None)
                 finished = ours is not None and ours["laps"] >= 3 and ours["best_lap_s"] > 0
                 bests.append(ours["best_lap_s"] if finished else None)
+                worst_pos = max(worst_pos, race["bots"][0]["max_abs_track_pos"])
                 clean &= finished and ours["damage"] == 0 and race["bots"][0]["max_abs_track_pos"] <= 1.0
-            sim = sim_laps(track, path)
-            sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             done = [b for b in bests if b is not None]
             best = min(done) if len(done) == len(bests) else None
             spread = max(done) - min(done) if best is not None else None
+            if clean and best is not None and (track not in fastest_clean or best < fastest_clean[track][1]):
+                fastest_clean[track] = (name, best)
+            if a.no_sim:
+                rows.append((name, best, spread, clean, worst_pos, "-", "-"))
+                continue
+            sim = sim_laps(track, path)
+            sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             gap = f"{100 * (sim_best - best) / best:+.2f} %" if best and sim_best else "-"
             sim_clean = sim["off_track_ticks"] == 0 and sim["damage"] == 0
-            rows.append((name, best, spread, clean, sim_best, sim_clean, gap))
-        for name, best, spread, clean, sim_best, sim_clean, gap in rows:
-            sim_text = fmt(sim_best) + ("" if sim_clean else " (off the track)")
+            rows.append((name, best, spread, clean, worst_pos, fmt(sim_best) + ("" if sim_clean else " (off the track)"), gap))
+        for name, best, spread, clean, worst_pos, sim_text, gap in rows:
             lines.append(f"| {track} | {fmt(robots['berniw'])} | {fmt(robots['inferno'])} | {name} | {fmt(best)} | "
-                         f"{fmt(spread)} | {'yes' if clean else 'no'} | {sim_text} | {gap} |")
+                         f"{fmt(spread)} | {'yes' if clean else 'no'} | {worst_pos:.2f} | {sim_text} | {gap} |")
+    if len(models) > 1:
+        lines.append("")
+        for track in a.tracks.split(","):
+            name, best = fastest_clean.get(track, (None, None))
+            lines.append(f"Fastest clean on {track}: " + (f"{name}, {best:.3f} s" if name else "none"))
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if a.out:

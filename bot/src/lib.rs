@@ -134,6 +134,15 @@ pub struct ComputeTime {
     pub max_us: f64,
 }
 
+/// A place on the track: which lap (1 = the first) and how far into it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Place {
+    /// The lap, counted from 1.
+    pub lap: usize,
+    /// distFromStart, m.
+    pub dist_from_start_m: f64,
+}
+
 /// What the run did, printed at exit.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Summary {
@@ -149,6 +158,11 @@ pub struct Summary {
     pub damage: f64,
     /// Largest |trackPos| seen (over 1 means off the track).
     pub max_abs_track_pos: f64,
+    /// Where it was seen.
+    pub max_abs_track_pos_at: Option<Place>,
+    /// Ticks whose action the driver changed to leave room for another car
+    /// (`runtime::traffic`).
+    pub traffic_ticks: u64,
     /// Ticks the server ran without our answer (gaps in curLapTime).
     pub server_timeouts: u64,
     /// Datagrams dropped because a newer one was already queued.
@@ -175,7 +189,11 @@ impl fmt::Display for Summary {
             None => writeln!(f, "best lap         -")?,
         }
         writeln!(f, "damage           {}", self.damage)?;
-        writeln!(f, "max |trackPos|   {:.3}", self.max_abs_track_pos)?;
+        match self.max_abs_track_pos_at {
+            Some(at) => writeln!(f, "max |trackPos|   {:.3} (lap {}, {:.0} m)", self.max_abs_track_pos, at.lap, at.dist_from_start_m)?,
+            None => writeln!(f, "max |trackPos|   {:.3}", self.max_abs_track_pos)?,
+        }
+        writeln!(f, "traffic ticks    {}", self.traffic_ticks)?;
         writeln!(f, "server timeouts  {}", self.server_timeouts)?;
         writeln!(f, "stale dropped    {}", self.stale_dropped)?;
         writeln!(f, "restarts         {}", self.restarts)?;
@@ -267,8 +285,9 @@ impl RaceLog {
         }
         self.last_lap_clock = Some(s.cur_lap_time);
         sum.damage = s.damage as f64;
-        if s.track_pos.is_finite() {
-            sum.max_abs_track_pos = sum.max_abs_track_pos.max(s.track_pos.abs() as f64);
+        if s.track_pos.is_finite() && (s.track_pos.abs() as f64 > sum.max_abs_track_pos || sum.max_abs_track_pos_at.is_none()) {
+            sum.max_abs_track_pos = s.track_pos.abs() as f64;
+            sum.max_abs_track_pos_at = Some(Place { lap: sum.laps + 1, dist_from_start_m: s.dist_from_start as f64 });
         }
     }
 }
@@ -527,6 +546,7 @@ impl Client {
                 Ok(ServerMessage::Identified) | Err(_) => continue,
             };
             let action = driver.tick(&sensors);
+            log.summary.traffic_ticks += u64::from(driver.last_source() == runtime::Source::Traffic);
             let len = action.emit(&mut out).map_err(|e| io::Error::other(e.to_string()))?;
             let elapsed = started.elapsed();
             self.socket.send(&out[..len])?;

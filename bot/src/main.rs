@@ -64,6 +64,12 @@ struct Args {
     /// faer and nalgebra compute the dense product; reference is plain loops.
     #[arg(long, value_enum, default_value_t = BackendArg::ActiveColumns)]
     backend: BackendArg,
+    /// Send the policy's action unchanged near other cars. By default the
+    /// driver lifts, brakes and steers a little to leave room for a car it
+    /// closes on or has alongside (the policy cannot see them: its
+    /// observation has no opponents).
+    #[arg(long)]
+    no_traffic_guard: bool,
 }
 
 /// The runtime's backends, as the command line names them.
@@ -145,7 +151,8 @@ fn run() -> Result<()> {
         }
         None => None,
     };
-    let mut driver = Driver::new(model, DriverConfig { angles, ..DriverConfig::default() });
+    let traffic = runtime::traffic::TrafficConfig { enabled: !args.no_traffic_guard, ..Default::default() };
+    let mut driver = Driver::new(model, DriverConfig { angles, traffic, ..DriverConfig::default() });
 
     let seconds = |s: f64| Duration::from_secs_f64(s.max(0.001));
     let config = ClientConfig {

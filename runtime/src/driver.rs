@@ -3,8 +3,8 @@
 //! The policy (or, with no model, the built-in controller) chooses steer,
 //! accel and brake; the driver adds what the network never learns: gear
 //! shifting by rpm, a slipping clutch at a standing start, recovery when the
-//! car is stuck or faces backwards, guards against NaN and out-of-range
-//! values, and focus requests.
+//! car is stuck or faces backwards, room for other cars ([`crate::traffic`]),
+//! guards against NaN and out-of-range values, and focus requests.
 
 pub use export::Gearbox;
 
@@ -13,6 +13,7 @@ use crate::{
     obs::{self, ACTION_DIM},
     policy::Scratch,
     scr::{Action, Sensors, DEFAULT_ANGLES},
+    traffic::{Traffic, TrafficConfig},
 };
 
 /// Steering lock of car1-trb1: `steer = 1` turns the wheels 21 degrees.
@@ -54,6 +55,8 @@ pub struct DriverConfig {
     pub max_recovery_ticks: u32,
     /// The rangefinder angles the client sent in its init, degrees.
     pub angles: [f32; 19],
+    /// What the driver does near other cars.
+    pub traffic: TrafficConfig,
 }
 
 impl Default for DriverConfig {
@@ -71,6 +74,7 @@ impl Default for DriverConfig {
             stuck_angle_rad: 0.5,
             max_recovery_ticks: 150,
             angles: DEFAULT_ANGLES,
+            traffic: TrafficConfig::default(),
         }
     }
 }
@@ -86,6 +90,9 @@ pub enum Source {
     Recovery,
     /// The sensors were unusable (NaN/inf): a gentle stop.
     Guard,
+    /// The policy's or built-in controller's action, changed to leave room
+    /// for another car ([`crate::traffic`]).
+    Traffic,
 }
 
 /// The per-car controller. Holds no allocation; owns its scratch buffers.
@@ -101,6 +108,7 @@ pub struct Driver<'m> {
     since_shift: u32,
     slow_ticks: u32,
     recovery_ticks: u32,
+    traffic: Traffic,
     last_source: Source,
 }
 
@@ -121,6 +129,7 @@ impl<'m> Driver<'m> {
             since_shift: u32::MAX,
             slow_ticks: 0,
             recovery_ticks: 0,
+            traffic: Traffic::default(),
             last_source: Source::BuiltIn,
         }
     }
@@ -132,6 +141,7 @@ impl<'m> Driver<'m> {
         self.since_shift = u32::MAX;
         self.slow_ticks = 0;
         self.recovery_ticks = 0;
+        self.traffic.reset();
     }
 
     /// Who chose the last action.
@@ -172,7 +182,8 @@ impl<'m> Driver<'m> {
             }
             None => (self.built_in(s), Source::BuiltIn),
         };
-        self.last_source = source;
+        let (pedals, made_room) = self.traffic.apply(&self.config.traffic, s, obs::clip_action(pedals));
+        self.last_source = if made_room { Source::Traffic } else { source };
         self.complete(s, pedals)
     }
 

@@ -19,6 +19,7 @@ pub mod obs;
 pub mod policy;
 pub mod model;
 pub mod driver;
+pub mod traffic;
 
 pub use driver::{Driver, DriverConfig, Source};
 pub use model::{Model, ModelError};

@@ -113,7 +113,10 @@ void load_settings() {
 
 /* Time, distance from the start, speed and acceleration in the car's frame,
  * yaw rate, then per wheel (front right, front left, rear right, rear left):
- * load (N), side and longitudinal slip speeds (m/s), spin (rad/s). */
+ * load (N), side and longitudinal slip speeds (m/s), spin (rad/s); then the
+ * car's damage and laps, and the nearest other car ahead and to the left in
+ * this car's frame (m; 0 0 with none): when, where and how a contact
+ * happened. */
 void log_telemetry(tCarElt *car, tSituation *s) {
     FILE *f = settings.telemetry;
     fprintf(f, "%.3f %.3f %.4f %.4f %.4f %.4f %.5f", s->currentTime, car->_distFromStartLine, car->_speed_x,
@@ -121,7 +124,18 @@ void log_telemetry(tCarElt *car, tSituation *s) {
     for (int i = 0; i < 4; i++)
         fprintf(f, " %.1f %.4f %.4f %.3f", car->_reaction[i], car->_wheelSlipSide(i), car->_wheelSlipAccel(i),
                 car->_wheelSpinVel(i));
-    fputc('\n', f);
+    double ahead = 0, left = 0, nearest = 1e9;
+    double cy = cos(car->_yaw), sy = sin(car->_yaw);
+    for (int j = 0; j < s->_ncars; j++) {
+        tCarElt *o = s->cars[j];
+        if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
+        double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
+        if (hypot(dx, dy) >= nearest) continue;
+        nearest = hypot(dx, dy);
+        ahead = dx * cy + dy * sy;
+        left = -dx * sy + dy * cy;
+    }
+    fprintf(f, " %d %d %.2f %.2f\n", car->_dammage, car->_laps, ahead, left);
 }
 
 double wrap_pi(double a) {

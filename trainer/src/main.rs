@@ -342,6 +342,11 @@ struct TrainArgs {
     /// best.model, every result to evals.csv; 0 = never.
     #[arg(long, default_value_t = 5000)]
     eval_every: u64,
+    /// Also keep each clean evaluation's model as OUT/snapshots/STEP.model
+    /// (about 1.5 MB each), to pick one by racing them in real TORCS:
+    /// `scripts/race_table.py --models-from OUT/snapshots`.
+    #[arg(long)]
+    snapshots: bool,
     /// Export (and evaluate) a running average of the actor's weights at
     /// this rate per update instead of the actor itself (uniform over the
     /// first 1/rate updates); 0: the actor.
@@ -512,6 +517,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,
         eval_every: a.eval_every,
+        snapshots: a.snapshots,
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
         random_starts_end: a.random_starts_end,

@@ -114,6 +114,11 @@ pub struct TrainConfig {
     /// and keep the best as `best.model`; 0 = never.
     #[serde(default)]
     pub eval_every: u64,
+    /// Also keep every clean evaluation's model as `snapshots/STEP.model`,
+    /// to choose among them by racing them elsewhere (real TORCS:
+    /// `scripts/race_table.py --models-from OUT/snapshots`).
+    #[serde(default)]
+    pub snapshots: bool,
     /// The exported policy is a running average of the actor's weights at
     /// this rate per update (`average::PolicyAverage`); 0: the actor itself.
     #[serde(default)]
@@ -728,6 +733,11 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
     } else {
         None
     };
+    if config.snapshots && r.clean {
+        let dir = out.join("snapshots");
+        std::fs::create_dir_all(&dir)?;
+        write_atomic(&dir.join(format!("{:07}.model", progress.step)), &bytes)?;
+    }
     let score = r.score();
     if progress.best_score.is_none_or(|b| score > b) {
         progress.best_score = Some(score);
