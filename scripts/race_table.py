@@ -37,9 +37,11 @@ TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 ROBOTS = ["berniw", "inferno"]
 
 
-def torcs_race(track, model, grid, port, opponents):
+def torcs_race(track, model, grid, port, opponents, traffic_guard):
     cmd = [os.path.join(ROOT, "torcs", "race"), "--track", track, "--laps", "3", "--grid", grid,
            "--bot", BOT, "--port", str(port), "--json"]
+    if not traffic_guard:
+        cmd += ["--no-traffic-guard"]
     if opponents:
         cmd += ["--opponents", ",".join(opponents)]
     if model:
@@ -66,6 +68,8 @@ def main():
     p.add_argument("--opponents", default=",".join(ROBOTS),
                    help="comma-separated TORCS robots, or none (default berniw,inferno)")
     p.add_argument("--no-sim", action="store_true", help="TORCS only: no simulator laps")
+    p.add_argument("--no-traffic-guard", action="store_true",
+                   help="the bot sends the policy's action unchanged near other cars")
     p.add_argument("--tracks", default="g-track-1,e-track-4,forza", help="comma-separated torcs-data tracks")
     p.add_argument("--runs", type=int, default=3, help="TORCS races per model and track (default 3)")
     p.add_argument("--grid", choices=["front", "back"], default="back", help="where the SCR car starts (default back)")
@@ -92,22 +96,22 @@ def main():
 
     lines = [
         f"TORCS 1.3.7 (SCR car on the {a.grid} of the grid, {' and '.join(opponents) or 'no robots'} in car1-trb1, "
-        f"3 laps; {a.runs} races per model)" + ("" if a.no_sim else " and the embedded simulator (alone, 3 laps)")
-        + ": best lap, s.",
+        f"3 laps; {a.runs} races per model" + (", bot --no-traffic-guard" if a.no_traffic_guard else "") + ")"
+        + ("" if a.no_sim else " and the embedded simulator (alone, 3 laps)") + ": best lap, s.",
         "",
-        "| track | berniw | inferno | policy | TORCS best lap | spread | clean in TORCS | max \\|trackPos\\| | "
+        "| track | berniw | inferno | policy | TORCS best lap | spread | clean in TORCS | damage | max \\|trackPos\\| | "
         "simulator best lap | simulator - TORCS |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     fastest_clean = {}
     for track in a.tracks.split(","):
         robots = {r: None for r in ROBOTS}
         rows = []
         for name, path in models:
-            bests, clean, worst_pos = [], True, 0.0
+            bests, clean, worst_pos, damage = [], True, 0.0, 0
             for run in range(a.runs):
                 print(f"race_table: {track}, {name}, race {run + 1} of {a.runs}", file=sys.stderr)
-                race = torcs_race(track, path, a.grid, a.port, opponents)
+                race = torcs_race(track, path, a.grid, a.port, opponents, not a.no_traffic_guard)
                 for r in race["results"]:
                     if r["module"] in robots and r["best_lap_s"] > 0:
                         best = robots[r["module"]]
@@ -119,6 +123,7 @@ def main():
                 finished = ours is not None and ours["laps"] >= 3 and ours["best_lap_s"] > 0
                 bests.append(ours["best_lap_s"] if finished else None)
                 worst_pos = max(worst_pos, race["bots"][0]["max_abs_track_pos"])
+                damage = max(damage, ours["damage"] if ours else 0)
                 clean &= finished and ours["damage"] == 0 and race["bots"][0]["max_abs_track_pos"] <= 1.0
             done = [b for b in bests if b is not None]
             best = min(done) if len(done) == len(bests) else None
@@ -126,16 +131,16 @@ def main():
             if clean and best is not None and (track not in fastest_clean or best < fastest_clean[track][1]):
                 fastest_clean[track] = (name, best)
             if a.no_sim:
-                rows.append((name, best, spread, clean, worst_pos, "-", "-"))
+                rows.append((name, best, spread, clean, damage, worst_pos, "-", "-"))
                 continue
             sim = sim_laps(track, path)
             sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             gap = f"{100 * (sim_best - best) / best:+.2f} %" if best and sim_best else "-"
             sim_clean = sim["off_track_ticks"] == 0 and sim["damage"] == 0
-            rows.append((name, best, spread, clean, worst_pos, fmt(sim_best) + ("" if sim_clean else " (off the track)"), gap))
-        for name, best, spread, clean, worst_pos, sim_text, gap in rows:
+            rows.append((name, best, spread, clean, damage, worst_pos, fmt(sim_best) + ("" if sim_clean else " (off the track)"), gap))
+        for name, best, spread, clean, damage, worst_pos, sim_text, gap in rows:
             lines.append(f"| {track} | {fmt(robots['berniw'])} | {fmt(robots['inferno'])} | {name} | {fmt(best)} | "
-                         f"{fmt(spread)} | {'yes' if clean else 'no'} | {worst_pos:.2f} | {sim_text} | {gap} |")
+                         f"{fmt(spread)} | {'yes' if clean else 'no'} | {damage:.0f} | {worst_pos:.2f} | {sim_text} | {gap} |")
     if len(models) > 1:
         lines.append("")
         for track in a.tracks.split(","):

@@ -97,12 +97,11 @@ fn a_model_drives_with_the_gearbox_it_was_trained_with() {
         let config = DriverConfig { gearbox: Gearbox::PowerBand, ..DriverConfig::default() };
         assert_eq!(Driver::new(Some(model), config).config().gearbox, gearbox);
     }
-    // The shipped models before the field keep the rule they were trained
-    // with; the power-band candidate says so in its header.
+    // A shipped model from before the field keeps the rule it was trained
+    // with; the power-band specialist says so in its header.
     let shipped = [
-        ("models/g-track-1.model", Gearbox::CurrentGearRpm),
+        ("models/g-track-1.model", Gearbox::PowerBand),
         ("models/generalist.model", Gearbox::CurrentGearRpm),
-        ("models/g-track-1-power-band.model", Gearbox::PowerBand),
     ];
     for (path, gearbox) in shipped {
         let file = std::fs::read(tests::torcs::root().join(path)).unwrap();
