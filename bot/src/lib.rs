@@ -629,4 +629,16 @@ mod tests {
         assert_eq!(log.summary.lap_times, vec![75.146f32 as f64]);
         assert_eq!(log.summary.best_lap, Some(75.146f32 as f64));
     }
+
+    #[test]
+    fn max_track_pos_says_where_it_was() {
+        let mut log = RaceLog::default();
+        let mut s = scr::Sensors { cur_lap_time: 5.0, ..scr::Sensors::IDLE };
+        for (clock, dist, pos) in [(5.0, 100.0, 0.2), (6.0, 130.0, -0.9), (7.0, 160.0, f32::NAN), (8.0, 190.0, 0.5)] {
+            (s.cur_lap_time, s.dist_from_start, s.track_pos) = (clock, dist, pos);
+            log.observe(&s);
+        }
+        assert_eq!(log.summary.max_abs_track_pos, 0.9f32 as f64);
+        assert_eq!(log.summary.max_abs_track_pos_at, Some(Place { lap: 1, dist_from_start_m: 130.0 }));
+    }
 }
