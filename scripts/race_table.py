@@ -104,6 +104,7 @@ def main():
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     fastest_clean = {}
+    tour = {name: [0, 0.0] for name, _ in models}  # per model: clean tracks, their best laps' sum
     for track in a.tracks.split(","):
         robots = {r: None for r in ROBOTS}
         rows = []
@@ -130,6 +131,9 @@ def main():
             spread = max(done) - min(done) if best is not None else None
             if clean and best is not None and (track not in fastest_clean or best < fastest_clean[track][1]):
                 fastest_clean[track] = (name, best)
+            if clean and best is not None:
+                tour[name][0] += 1
+                tour[name][1] += best
             if a.no_sim:
                 rows.append((name, best, spread, clean, damage, worst_pos, "-", "-"))
                 continue
@@ -146,6 +150,12 @@ def main():
         for track in a.tracks.split(","):
             name, best = fastest_clean.get(track, (None, None))
             lines.append(f"Fastest clean on {track}: " + (f"{name}, {best:.3f} s" if name else "none"))
+    tracks = a.tracks.split(",")
+    if len(models) > 1 and len(tracks) > 1:
+        # A policy for a set of tracks: clean on most of them, then the least time.
+        ranked = sorted(tour.items(), key=lambda kv: (-kv[1][0], kv[1][1]))
+        lines += ["", f"| policy | clean on (of {len(tracks)}) | their best laps, s |", "|---|---|---|"]
+        lines += [f"| {name} | {n} | {total:.3f} |" for name, (n, total) in ranked]
     text = "\n".join(lines) + "\n"
     print(text, end="")
     if a.out:

@@ -64,6 +64,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         grad_net: None,
         imitation_steps: 0,
         eval_every: 0,
+        snapshots: false,
         policy_average: 0.0,
         random_starts: 0.0,
         random_starts_end: 1.0,
@@ -666,6 +667,7 @@ fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     let config = TrainConfig {
         track: tracks.into(),
         eval_every: 300,
+        snapshots: true,
         reward: trainer::env::Reward::Progress,
         gearbox: export::Gearbox::PowerBand,
         command: command.clone(),
@@ -682,6 +684,17 @@ fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     let evals = std::fs::read_to_string(dir.join("evals.csv")).unwrap();
     assert_eq!(evals.lines().count(), 3, "a header and 2 evaluations: {evals}");
     assert!(dir.join("best.model").exists());
+    // --snapshots: the model of every clean evaluation and of no other.
+    for row in evals.lines().skip(1) {
+        let f: Vec<&str> = row.split(',').collect();
+        let snapshot = dir.join("snapshots").join(format!("{:07}.model", f[0].parse::<u64>().unwrap()));
+        assert_eq!(snapshot.exists(), f[3] == "1", "{row}: {}", snapshot.display());
+        if snapshot.exists() {
+            let bytes = read(&snapshot);
+            let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+            assert_eq!(Model::load(&bytes, &mut weights).unwrap().header.provenance.steps.to_string(), f[0]);
+        }
+    }
 
     let bad = TrainConfig { track: "opgd-oval,no-such-track".into(), ..small(Algo::Opgd, 10) };
     let err = train(&bad, &run_dir("tracks-bad"), false, Device::Cpu, true).unwrap_err();
