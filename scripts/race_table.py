@@ -46,8 +46,13 @@ def torcs_race(track, model, grid, port, opponents, traffic_guard):
         cmd += ["--opponents", ",".join(opponents)]
     if model:
         cmd += ["--model", model]
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
-    return json.loads(out)
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode != 0:
+        # A race that did not end cleanly (say, the bot gave up on a silent
+        # server) counts as not finished, and the table goes on.
+        print(f"race_table: {track}: torcs/race failed: {run.stderr.strip()[-300:]}", file=sys.stderr)
+        return None
+    return json.loads(run.stdout)
 
 
 def sim_laps(track, model):
@@ -113,6 +118,10 @@ def main():
             for run in range(a.runs):
                 print(f"race_table: {track}, {name}, race {run + 1} of {a.runs}", file=sys.stderr)
                 race = torcs_race(track, path, a.grid, a.port, opponents, not a.no_traffic_guard)
+                if race is None:
+                    bests.append(None)
+                    clean = False
+                    continue
                 for r in race["results"]:
                     if r["module"] in robots and r["best_lap_s"] > 0:
                         best = robots[r["module"]]
