@@ -5,7 +5,9 @@
 //! criterion measures the means; a second pass times 20,000 single calls
 //! per case and prints median and p99, the numbers a deadline cares about,
 //! and the same for a policy whose hidden layer is never zero (the worst
-//! case of the backend that skips zero inputs).
+//! case of the backend that skips zero inputs), and the tick with a car in
+//! every opponents sector, the traffic guard on against off (its worst
+//! case).
 
 use std::{hint::black_box, time::Instant};
 
@@ -126,6 +128,32 @@ fn report() {
         let (m, p) = forward_percentiles(&model.with_backend(backend), &obs, n);
         println!("{:<34} {:>10.2} {:>10.2}", format!("no-zero forward/{backend:?}"), m, p);
     }
+    // The traffic guard's worst case: a car in each of the 36 sectors.
+    let crowded: Vec<Vec<u8>> = f
+        .datagrams
+        .iter()
+        .map(|d| {
+            let mut s = scr::parse_sensors(d).unwrap();
+            s.opponents = core::array::from_fn(|k| 3.0 + (k % 7) as f32 * 2.5);
+            let mut buf = [0u8; 4096];
+            let len = scr::emit_sensors(&s, &mut buf).unwrap();
+            buf[..len].to_vec()
+        })
+        .collect();
+    let mut guard_medians = Vec::new();
+    for enabled in [false, true] {
+        let mut weights = f.weights();
+        let model = Model::load(&f.bytes, &mut weights).unwrap();
+        let traffic = runtime::traffic::TrafficConfig { enabled, ..Default::default() };
+        let mut driver = Driver::new(Some(model), DriverConfig { traffic, ..DriverConfig::default() });
+        let mut out = [0u8; 256];
+        let (m, p) = percentiles(n, |i| {
+            black_box(full_tick(&mut driver, black_box(&crowded[i % crowded.len()]), &mut out));
+        });
+        println!("{:<34} {:>10.2} {:>10.2}", format!("crowded tick, guard {}", if enabled { "on" } else { "off" }), m, p);
+        guard_medians.push(m);
+    }
+    println!("crowded tick, guard on over off: {:.2}x", guard_medians[1] / guard_medians[0]);
     let reference = medians.iter().find(|(b, _)| *b == Backend::Reference).map(|m| m.1).unwrap();
     for (backend, m) in &medians {
         if *backend != Backend::Reference {
