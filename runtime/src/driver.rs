@@ -401,6 +401,24 @@ mod tests {
     }
 
     #[test]
+    fn room_for_another_car_is_made_and_said_so() {
+        let mut alone = Driver::new(None, DriverConfig::default());
+        let mut crowded = Driver::new(None, DriverConfig::default());
+        // Closing on a car 1 m nearer each tick, straight ahead.
+        for k in 0..10 {
+            let s = moving(150.0, 8000.0);
+            let mut near = s;
+            near.opponents[18] = 20.0 - k as f32;
+            let (a, b) = (alone.tick(&s), crowded.tick(&near));
+            assert_eq!(alone.last_source(), Source::BuiltIn, "alone the guard never acts");
+            if k > 3 {
+                assert_eq!(crowded.last_source(), Source::Traffic);
+                assert!(b.accel < a.accel && b.brake > a.brake, "lifts and brakes: {b:?} against {a:?}");
+            }
+        }
+    }
+
+    #[test]
     fn nan_sensors_get_a_gentle_stop() {
         let mut d = Driver::new(None, DriverConfig::default());
         let a = d.tick(&Sensors { angle: f32::NAN, ..moving(100.0, 6000.0) });
