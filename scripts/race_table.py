@@ -138,9 +138,9 @@ def main():
             done = [b for b in bests if b is not None]
             best = min(done) if len(done) == len(bests) else None
             spread = max(done) - min(done) if best is not None else None
-            if clean and best is not None and (track not in fastest_clean or best < fastest_clean[track][1]):
-                fastest_clean[track] = (name, best)
             if clean and best is not None:
+                if track not in fastest_clean or best < fastest_clean[track][1]:
+                    fastest_clean[track] = (name, best)
                 tour[name][0] += 1
                 tour[name][1] += best
             if a.no_sim:

@@ -102,11 +102,28 @@ impl Traffic {
         if !c.enabled {
             return (pedals, false);
         }
-        let gap = seen(&s.opponents)
+        // One pass over the cars seen: the nearest bumper gap in the path,
+        // and the steering held away from each car alongside.
+        let mut gap: Option<f32> = None;
+        let mut steer = policy_steer;
+        for o in seen(&s.opponents) {
             // (Nearer than most of a car length, it is alongside instead.)
-            .filter(|o| o.ahead > 0.8 * c.car_length_m && o.left.abs() - o.left_error < c.path_half_width_m)
-            .map(|o| (o.ahead - c.car_length_m).max(0.0))
-            .fold(None, |m: Option<f32>, g| Some(m.map_or(g, |m| m.min(g))));
+            if o.ahead > 0.8 * c.car_length_m && o.left.abs() - o.left_error < c.path_half_width_m {
+                let g = (o.ahead - c.car_length_m).max(0.0);
+                gap = Some(gap.map_or(g, |m| m.min(g)));
+            }
+            if o.ahead.abs() < c.car_length_m + 3.0 && o.left.abs() < c.side_half_width_m {
+                let push = c.side_steer * (1.0 - o.left.abs() / c.side_half_width_m);
+                // Positive steer turns left; trackPos +1 is the left edge.
+                if o.left > 0.0 {
+                    let room = s.track_pos > -0.85;
+                    steer = steer.min(last_steer) - if room { push } else { 0.0 };
+                } else {
+                    let room = s.track_pos < 0.85;
+                    steer = steer.max(last_steer) + if room { push } else { 0.0 };
+                }
+            }
+        }
         self.closing_ms = match (gap, self.gap_m) {
             (Some(now), Some(before)) => 0.5 * self.closing_ms + 0.5 * (before - now) / TICK_S,
             _ => 0.0,
@@ -124,19 +141,6 @@ impl Traffic {
                 let want = (closing / 10.0).clamp(0.1, 0.5);
                 acted |= brake < want;
                 brake = brake.max(want);
-            }
-        }
-        let mut steer = policy_steer;
-        let alongside = |o: &Seen| o.ahead.abs() < c.car_length_m + 3.0 && o.left.abs() < c.side_half_width_m;
-        for o in seen(&s.opponents).filter(alongside) {
-            let push = c.side_steer * (1.0 - o.left.abs() / c.side_half_width_m);
-            // Positive steer turns left; trackPos +1 is the left edge.
-            if o.left > 0.0 {
-                let room = s.track_pos > -0.85;
-                steer = steer.min(last_steer) - if room { push } else { 0.0 };
-            } else {
-                let room = s.track_pos < 0.85;
-                steer = steer.max(last_steer) + if room { push } else { 0.0 };
             }
         }
         acted |= steer != policy_steer;

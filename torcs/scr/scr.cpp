@@ -111,6 +111,21 @@ void load_settings() {
     }
 }
 
+/* Another car's centre in this car's frame: ahead (x), to the left (y) and
+ * how far, m. */
+struct Offset {
+    double ahead, left, dist;
+};
+
+Offset offset_of(const tCarElt *car, const tCarElt *o) {
+    double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
+    double cy = cos(car->_yaw), sy = sin(car->_yaw);
+    return {dx * cy + dy * sy, -dx * sy + dy * cy, hypot(dx, dy)};
+}
+
+/* A car in the race other than `car` (one out of the simulation is gone). */
+bool is_other(const tCarElt *car, const tCarElt *o) { return o != car && !(o->_state & RM_CAR_STATE_NO_SIMU); }
+
 /* Time, distance from the start, speed and acceleration in the car's frame,
  * yaw rate, then per wheel (front right, front left, rear right, rear left):
  * load (N), side and longitudinal slip speeds (m/s), spin (rad/s); then the
@@ -124,18 +139,13 @@ void log_telemetry(tCarElt *car, tSituation *s) {
     for (int i = 0; i < 4; i++)
         fprintf(f, " %.1f %.4f %.4f %.3f", car->_reaction[i], car->_wheelSlipSide(i), car->_wheelSlipAccel(i),
                 car->_wheelSpinVel(i));
-    double ahead = 0, left = 0, nearest = 1e9;
-    double cy = cos(car->_yaw), sy = sin(car->_yaw);
+    Offset nearest{0, 0, 1e9};
     for (int j = 0; j < s->_ncars; j++) {
-        tCarElt *o = s->cars[j];
-        if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
-        double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
-        if (hypot(dx, dy) >= nearest) continue;
-        nearest = hypot(dx, dy);
-        ahead = dx * cy + dy * sy;
-        left = -dx * sy + dy * cy;
+        if (!is_other(car, s->cars[j])) continue;
+        Offset o = offset_of(car, s->cars[j]);
+        if (o.dist < nearest.dist) nearest = o;
     }
-    fprintf(f, " %d %d %.2f %.2f\n", car->_dammage, car->_laps, ahead, left);
+    fprintf(f, " %d %d %.2f %.2f\n", car->_dammage, car->_laps, nearest.ahead, nearest.left);
 }
 
 double wrap_pi(double a) {
@@ -303,19 +313,15 @@ std::string sensors(int index, tCarElt *car, tSituation *s) {
     /* Opponents: the nearest car per 10-degree sector; sector 0 starts
      * straight behind and runs clockwise seen from above. */
     for (int i = 0; i < SECTORS; i++) opponents[i] = RANGE;
-    double cy = cos(car->_yaw), sy = sin(car->_yaw);
     for (int j = 0; j < s->_ncars; j++) {
-        tCarElt *o = s->cars[j];
-        if (o == car || (o->_state & RM_CAR_STATE_NO_SIMU)) continue;
-        double dx = o->_pos_X - car->_pos_X, dy = o->_pos_Y - car->_pos_Y;
-        double dist = hypot(dx, dy);
-        if (dist >= RANGE) continue;
-        double lx = dx * cy + dy * sy, ly = -dx * sy + dy * cy;
-        double rel = atan2(-ly, lx) * 180.0 / M_PI;
+        if (!is_other(car, s->cars[j])) continue;
+        Offset o = offset_of(car, s->cars[j]);
+        if (o.dist >= RANGE) continue;
+        double rel = atan2(-o.left, o.ahead) * 180.0 / M_PI;
         int sector = (int)((rel + 180.0) / 10.0);
         if (sector > SECTORS - 1) sector = SECTORS - 1;
         if (sector < 0) sector = 0;
-        if (dist < opponents[sector]) opponents[sector] = dist;
+        if (o.dist < opponents[sector]) opponents[sector] = o.dist;
     }
     if (noisy)
         for (double &o : opponents)
