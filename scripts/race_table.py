@@ -37,11 +37,13 @@ TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 ROBOTS = ["berniw", "inferno"]
 
 
-def torcs_race(track, model, grid, port, opponents, traffic_guard):
+def torcs_race(track, model, grid, port, opponents, traffic_guard, brake_floor):
     cmd = [os.path.join(ROOT, "torcs", "race"), "--track", track, "--laps", "3", "--grid", grid,
            "--bot", BOT, "--port", str(port), "--json"]
     if not traffic_guard:
         cmd += ["--no-traffic-guard"]
+    if brake_floor is not None:
+        cmd += ["--brake-floor", str(brake_floor)]
     if opponents:
         cmd += ["--opponents", ",".join(opponents)]
     if model:
@@ -55,8 +57,10 @@ def torcs_race(track, model, grid, port, opponents, traffic_guard):
     return json.loads(run.stdout)
 
 
-def sim_laps(track, model):
+def sim_laps(track, model, brake_floor):
     cmd = [TRAINER, "eval", "--model", model, "--tracks", track, "--laps", "3", "--max-ticks", "40000", "--json"]
+    if brake_floor is not None:
+        cmd += ["--brake-floor", str(brake_floor)]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     r = json.loads(out)[0]["result"]
     return r
@@ -71,10 +75,13 @@ def main():
     p.add_argument("--model", action="append", default=[], metavar="NAME=FILE", help="a model to race (repeatable)")
     p.add_argument("--models-from", metavar="DIR", help="also race every DIR/*.model, named by its file name")
     p.add_argument("--opponents", default=",".join(ROBOTS),
-                   help="comma-separated TORCS robots, or none (default berniw,inferno)")
+                   help="comma-separated TORCS robots, or none (default berniw,inferno); the table has a column for each\n"
+                        "and the policy's lap against the first")
     p.add_argument("--no-sim", action="store_true", help="TORCS only: no simulator laps")
     p.add_argument("--no-traffic-guard", action="store_true",
                    help="the bot sends the policy's action unchanged near other cars")
+    p.add_argument("--brake-floor", type=float,
+                   help="the bot's (and the simulator's) --brake-floor: a policy's brake under it counts as none (0: off)")
     p.add_argument("--tracks", default="g-track-1,e-track-4,forza", help="comma-separated torcs-data tracks")
     p.add_argument("--runs", type=int, default=3, help="TORCS races per model and track (default 3)")
     p.add_argument("--grid", choices=["front", "back"], default="back", help="where the SCR car starts (default back)")
@@ -101,23 +108,25 @@ def main():
 
     lines = [
         f"TORCS 1.3.7 (SCR car on the {a.grid} of the grid, {' and '.join(opponents) or 'no robots'} in car1-trb1, "
-        f"3 laps; {a.runs} races per model" + (", bot --no-traffic-guard" if a.no_traffic_guard else "") + ")"
+        f"3 laps; {a.runs} races per model" + (", bot --no-traffic-guard" if a.no_traffic_guard else "")
+        + (f", --brake-floor {a.brake_floor}" if a.brake_floor is not None else "") + ")"
         + ("" if a.no_sim else " and the embedded simulator (alone, 3 laps)") + ": best lap, s.",
         "",
-        "| track | berniw | inferno | policy | TORCS best lap | spread | clean in TORCS | damage | max \\|trackPos\\| | "
-        "simulator best lap | simulator - TORCS |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| track | " + "".join(f"{r} | " for r in opponents) + "policy | TORCS best lap | "
+        + (f"against {opponents[0]} | " if opponents else "")
+        + "spread | clean in TORCS | damage | max \\|trackPos\\| | simulator best lap | simulator - TORCS |",
+        "|---|" + "---|" * (len(opponents) + 8 + bool(opponents)),
     ]
     fastest_clean = {}
     tour = {name: [0, 0.0] for name, _ in models}  # per model: clean tracks, their best laps' sum
     for track in a.tracks.split(","):
-        robots = {r: None for r in ROBOTS}
+        robots = {r: None for r in opponents}
         rows = []
         for name, path in models:
             bests, clean, worst_pos, damage = [], True, 0.0, 0
             for run in range(a.runs):
                 print(f"race_table: {track}, {name}, race {run + 1} of {a.runs}", file=sys.stderr)
-                race = torcs_race(track, path, a.grid, a.port, opponents, not a.no_traffic_guard)
+                race = torcs_race(track, path, a.grid, a.port, opponents, not a.no_traffic_guard, a.brake_floor)
                 if race is None:
                     bests.append(None)
                     clean = False
@@ -146,14 +155,17 @@ def main():
             if a.no_sim:
                 rows.append((name, best, spread, clean, damage, worst_pos, "-", "-"))
                 continue
-            sim = sim_laps(track, path)
+            sim = sim_laps(track, path, a.brake_floor)
             sim_best = min(sim["lap_times"]) if len(sim["lap_times"]) >= 3 else None
             gap = f"{100 * (sim_best - best) / best:+.2f} %" if best and sim_best else "-"
             sim_clean = sim["off_track_ticks"] == 0 and sim["damage"] == 0
             rows.append((name, best, spread, clean, damage, worst_pos, fmt(sim_best) + ("" if sim_clean else " (off the track)"), gap))
         for name, best, spread, clean, damage, worst_pos, sim_text, gap in rows:
-            lines.append(f"| {track} | {fmt(robots['berniw'])} | {fmt(robots['inferno'])} | {name} | {fmt(best)} | "
-                         f"{fmt(spread)} | {'yes' if clean else 'no'} | {damage:.0f} | {worst_pos:.2f} | {sim_text} | {gap} |")
+            # The first robot's best lap over the track's races is the yardstick.
+            lead = robots[opponents[0]] if opponents else None
+            against = f"{100 * (best - lead) / lead:+.1f} % | " if best and lead else ("- | " if opponents else "")
+            lines.append(f"| {track} | " + "".join(f"{fmt(robots[r])} | " for r in opponents) + f"{name} | {fmt(best)} | "
+                         f"{against}{fmt(spread)} | {'yes' if clean else 'no'} | {damage:.0f} | {worst_pos:.2f} | {sim_text} | {gap} |")
     if len(models) > 1:
         lines.append("")
         for track in a.tracks.split(","):

@@ -70,6 +70,20 @@ struct Args {
     /// observation has no opponents).
     #[arg(long)]
     no_traffic_guard: bool,
+    /// A policy's brake under this is sent as no brake (0: the policy's
+    /// own). The policies trained here hold a little brake with the
+    /// throttle down, which costs pace on the straights (docs/RESULTS.md
+    /// section 12).
+    #[arg(long, default_value_t = DriverConfig::default().brake_floor, value_parser = brake_floor)]
+    brake_floor: f32,
+}
+
+fn brake_floor(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("{v} is not in [0, 1]")),
+        Err(e) => Err(e.to_string()),
+    }
 }
 
 /// The runtime's backends, as the command line names them.
@@ -152,7 +166,8 @@ fn run() -> Result<()> {
         None => None,
     };
     let traffic = runtime::traffic::TrafficConfig { enabled: !args.no_traffic_guard, ..Default::default() };
-    let mut driver = Driver::new(model, DriverConfig { angles, traffic, ..DriverConfig::default() });
+    let driving = DriverConfig { angles, traffic, brake_floor: args.brake_floor, ..DriverConfig::default() };
+    let mut driver = Driver::new(model, driving);
 
     let seconds = |s: f64| Duration::from_secs_f64(s.max(0.001));
     let config = ClientConfig {

@@ -57,6 +57,11 @@ pub struct DriverConfig {
     pub angles: [f32; 19],
     /// What the driver does near other cars.
     pub traffic: TrafficConfig,
+    /// A policy's brake under this is no brake ([`Driver::tick`] only; the
+    /// trainer's episodes drive the policy's own). The policies trained
+    /// here hold 0.01-0.05 of brake with the throttle down, which on a
+    /// straight keeps the car from the rpm of the next upshift; 0: off.
+    pub brake_floor: f32,
 }
 
 impl Default for DriverConfig {
@@ -75,6 +80,7 @@ impl Default for DriverConfig {
             max_recovery_ticks: 150,
             angles: DEFAULT_ANGLES,
             traffic: TrafficConfig::default(),
+            brake_floor: 0.15,
         }
     }
 }
@@ -173,9 +179,10 @@ impl<'m> Driver<'m> {
         }
         let (pedals, source) = match &self.model {
             Some(model) => {
-                let a = model.act(&obs::encode(s), &mut self.scratch);
-                if a.iter().all(|v| v.is_finite()) {
-                    (a, Source::Policy)
+                let [steer, accel, brake] = model.act(&obs::encode(s), &mut self.scratch);
+                if [steer, accel, brake].iter().all(|v| v.is_finite()) {
+                    let brake = if brake < self.config.brake_floor { 0.0 } else { brake };
+                    ([steer, accel, brake], Source::Policy)
                 } else {
                     (self.built_in(s), Source::BuiltIn)
                 }

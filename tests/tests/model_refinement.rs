@@ -109,3 +109,34 @@ fn a_model_drives_with_the_gearbox_it_was_trained_with() {
         assert_eq!(Model::load(&file, &mut buf).unwrap().header.gearbox, gearbox, "{path}");
     }
 }
+
+/// A policy whose action is (0, 1, `brake`) everywhere.
+fn throttle_and_brake_policy(brake: f32) -> Network {
+    let logit = (brake / (1.0 - brake)).ln();
+    let mut p = affine(Role::Policy, OBS_DIM as u32, vec![0.0; OBS_DIM * 3], vec![0.0, 30.0, logit]);
+    p.layers[0].shape.activation = Activation::SteerPedals;
+    p
+}
+
+#[test]
+fn a_light_brake_under_the_throttle_is_dropped_as_the_bot_drives_not_in_training() {
+    use runtime::{Driver, DriverConfig, Sensors};
+    let flat_out = Sensors { speed_x: 250.0, rpm: 8800.0, gear: 5, cur_lap_time: 10.0, ..Sensors::IDLE };
+    // (the bot's tick, the trainer's complete) for a policy braking `brake`.
+    let drive = |brake: f32, brake_floor: f32| {
+        let file = bytes(vec![throttle_and_brake_policy(brake)], 0);
+        let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+        let model = Model::load(&file, &mut buf).unwrap();
+        let mut d = Driver::new(Some(model), DriverConfig { brake_floor, ..DriverConfig::default() });
+        (d.tick(&flat_out).brake, d.complete(&flat_out, [0.0, 1.0, brake]).brake)
+    };
+    let floor = DriverConfig::default().brake_floor;
+    assert!(floor > 0.05, "on by default: {floor}");
+    let (raced, trained) = drive(0.05, floor);
+    assert_eq!(raced, 0.0, "under the floor: no brake");
+    assert!((trained - 0.05).abs() < 1e-4, "the trainer's episodes keep the policy's brake: {trained}");
+    let (raced, _) = drive(0.05, 0.0);
+    assert!((raced - 0.05).abs() < 1e-4, "floor 0: the policy's own: {raced}");
+    let (raced, _) = drive(0.6, floor);
+    assert!((raced - 0.6).abs() < 1e-4, "over the floor: unchanged: {raced}");
+}

@@ -103,8 +103,30 @@ fn grid_back_starts_the_scr_car_behind_the_robots() {
     if !torcs::available("grid_back_starts_the_scr_car_behind_the_robots") {
         return;
     }
-    let out = torcs::race(&["--track", "g-track-1", "--laps", "1", "--port", "3121", "--opponents", "berniw", "--grid", "back", "--keep", "--json"]);
+    // Also every car's telemetry (scripts/lap_compare.py reads it).
+    let cars = std::env::temp_dir().join(format!("scr-cars-{}.txt", std::process::id()));
+    let out = std::process::Command::new(torcs::root().join("torcs/race"))
+        .env("SCR_TELEMETRY_CARS", &cars)
+        .args(["--track", "g-track-1", "--laps", "1", "--port", "3121", "--opponents", "berniw", "--grid", "back"])
+        .args(["--keep", "--json"])
+        .current_dir(torcs::root())
+        .output()
+        .expect("torcs/race runs");
     assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
+    let telemetry = std::fs::read_to_string(&cars).expect("SCR_TELEMETRY_CARS written");
+    let _ = std::fs::remove_file(&cars);
+    let names: Vec<&str> = telemetry.lines().filter(|l| l.starts_with('#')).collect();
+    assert!(names.len() == 2 && names[0].starts_with("# 0 berniw ") && names[1].starts_with("# 1 scr "), "the grid, named once: {names:?}");
+    for car in ["0", "1"] {
+        let rows: Vec<Vec<f64>> = telemetry
+            .lines()
+            .filter(|l| !l.starts_with('#') && l.split(' ').nth(1) == Some(car))
+            .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert!(rows.len() > 2000, "car {car}: a tick per row for a lap: {}", rows.len());
+        assert!(rows.windows(2).all(|w| w[1][0] > w[0][0]), "car {car}: in time order");
+        assert!(rows.iter().any(|r| r[2] >= 1.0 && r[4] > 30.0), "car {car}: laps and speed (m/s) move");
+    }
     let stderr = String::from_utf8_lossy(&out.stderr);
     let home = stderr.lines().find_map(|l| l.strip_prefix("kept ")).unwrap_or_else(|| panic!("kept HOME in {stderr}"));
     let xml = std::fs::read_to_string(std::path::Path::new(home).join("race.xml")).unwrap();

@@ -94,6 +94,10 @@ struct Settings {
      * from the client (wheel loads, slips), to compare against the
      * project's simulator; nothing an SCR client can see. */
     FILE *telemetry = nullptr;
+    /* SCR_TELEMETRY_CARS=FILE: every car of the race (the robots too), one
+     * line each per tick: where it is, how fast and what it commands, to
+     * see where a robot's lap gains on a policy's. */
+    FILE *cars = nullptr;
 };
 Settings settings;
 
@@ -108,6 +112,11 @@ void load_settings() {
     if (telemetry && *telemetry && !settings.telemetry) {
         settings.telemetry = fopen(telemetry, "w");
         if (!settings.telemetry) perror(telemetry);
+    }
+    const char *cars = getenv("SCR_TELEMETRY_CARS");
+    if (cars && *cars && !settings.cars) {
+        settings.cars = fopen(cars, "w");
+        if (!settings.cars) perror(cars);
     }
 }
 
@@ -146,6 +155,25 @@ void log_telemetry(tCarElt *car, tSituation *s) {
         if (o.dist < nearest.dist) nearest = o;
     }
     fprintf(f, " %d %d %.2f %.2f\n", car->_dammage, car->_laps, nearest.ahead, nearest.left);
+}
+
+/* Per car: time, its index in the race, laps, distance from the start (m),
+ * speed (m/s), trackPos (-1 right edge, +1 left), throttle, brake, gear,
+ * engine rpm as SCR reports it; a header names each index's driver first. */
+void log_cars(tSituation *s) {
+    FILE *f = settings.cars;
+    static bool named = false;
+    if (!named) {
+        for (int j = 0; j < s->_ncars; j++) fprintf(f, "# %d %s %s\n", j, s->cars[j]->_modName, s->cars[j]->_name);
+        named = true;
+    }
+    for (int j = 0; j < s->_ncars; j++) {
+        const tCarElt *o = s->cars[j];
+        if (o->_state & RM_CAR_STATE_NO_SIMU) continue;
+        fprintf(f, "%.3f %d %d %.3f %.4f %.4f %.3f %.3f %d %.0f\n", s->currentTime, j, o->_laps, o->_distFromStartLine,
+                o->_speed_x, o->_trkPos.toMiddle / (o->_trkPos.seg->width / 2), o->_accelCmd, o->_brakeCmd, o->_gear,
+                o->_enginerpm * 10);
+    }
 }
 
 double wrap_pi(double a) {
@@ -499,6 +527,7 @@ void new_race(int index, tCarElt *, tSituation *) { identify(index); }
 
 void drive(int index, tCarElt *car, tSituation *s) {
     Client &c = clients[index];
+    if (settings.cars && index == 0) log_cars(s); /* before this car's commands are cleared */
     memset(&car->ctrl, 0, sizeof car->ctrl);
     car->_brakeCmd = 1.0f;
     if (c.restarting) return; /* the race is ending: the client waits for the next */
@@ -545,6 +574,7 @@ void end_race(int index, tCarElt *, tSituation *) {
 void shutdown(int index) {
     Client &c = clients[index];
     if (settings.telemetry) fflush(settings.telemetry);
+    if (settings.cars) fflush(settings.cars);
     if (c.identified) send_to(c, "***shutdown***");
     if (c.sock >= 0) close(c.sock);
     c = Client();

@@ -33,16 +33,17 @@ pub struct EvalResult {
 }
 
 /// Drives `laps` laps (or until `max_ticks`) of `track` with the model, a
-/// decision every tick as the bot drives; `refine` overrides the file's
-/// refinement steps K.
+/// decision every tick as the bot drives (its brake floor too); `refine`
+/// overrides the file's refinement steps K.
 pub fn evaluate(model_bytes: &[u8], track: &str, laps: u32, max_ticks: u64, refine: Option<u32>) -> Result<EvalResult> {
-    evaluate_held(model_bytes, track, laps, max_ticks, refine, 1)
+    evaluate_held(model_bytes, track, laps, max_ticks, refine, 1, DriverConfig::default().brake_floor)
 }
 
 /// [`evaluate`] with each decision's steer and pedals held for
 /// `decision_ticks` ticks (gear and clutch still every tick), as the trainer
 /// drives with `--action-repeat`: what the training episodes' returns
-/// measure, where the bot's per-tick decisions may drive better.
+/// measure, where the bot's per-tick decisions may drive better; a policy's
+/// brake under `brake_floor` counts as none ([`DriverConfig::brake_floor`]).
 pub fn evaluate_held(
     model_bytes: &[u8],
     track: &str,
@@ -50,6 +51,7 @@ pub fn evaluate_held(
     max_ticks: u64,
     refine: Option<u32>,
     decision_ticks: u32,
+    brake_floor: f32,
 ) -> Result<EvalResult> {
     let t = Arc::new(Track::load(track).with_context(|| format!("cannot load track `{track}`"))?);
     let mut weights = vec![0.0; export::weights_needed(model_bytes)?];
@@ -58,7 +60,7 @@ pub fn evaluate_held(
         let r = model.refinement();
         model = model.with_refinement(Refinement { steps: k, alpha: r.alpha });
     }
-    let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
+    let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, brake_floor, ..DriverConfig::default() });
     let mut session = Session::new(SessionConfig::new(t));
     let mut s = session.reset(0);
     let (mut off, mut worst, mut ticks, mut first_off_m) = (0u64, 0.0f64, 0u64, None);

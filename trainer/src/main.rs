@@ -439,6 +439,10 @@ struct EvalArgs {
     /// decision every tick, as the bot drives.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     decision_ticks: u32,
+    /// A policy's brake under this counts as none, as the bot drives (its
+    /// --brake-floor; 0: the policy's own brake, as in training episodes).
+    #[arg(long, default_value_t = runtime::DriverConfig::default().brake_floor, value_parser = unit)]
+    brake_floor: f32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -460,6 +464,11 @@ fn device(cpu: bool) -> Device {
     } else {
         Device::cuda_if_available()
     }
+}
+
+/// A pedal's value: a number in [0, 1].
+fn unit(s: &str) -> Result<f32, String> {
+    rate(s).map(|v| v as f32)
 }
 
 /// A rate per update: a number in [0, 1].
@@ -729,7 +738,7 @@ fn run() -> Result<()> {
             let mut results: Vec<(Option<u32>, EvalResult)> = Vec::new();
             for track in &a.tracks {
                 for k in &ks {
-                    results.push((*k, evaluate_held(&bytes, track, a.laps, a.max_ticks, *k, a.decision_ticks)?));
+                    results.push((*k, evaluate_held(&bytes, track, a.laps, a.max_ticks, *k, a.decision_ticks, a.brake_floor)?));
                 }
             }
             if a.json {
