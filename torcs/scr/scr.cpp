@@ -157,20 +157,22 @@ void log_telemetry(tCarElt *car, tSituation *s) {
     fprintf(f, " %d %d %.2f %.2f\n", car->_dammage, car->_laps, nearest.ahead, nearest.left);
 }
 
-/* Per car: time, its index in the race, laps, distance from the start (m),
+/* Per car: time, its index in the race (s->cars is in race order, which
+ * changes: the index does not), laps, distance from the start (m),
  * speed (m/s), trackPos (-1 right edge, +1 left), throttle, brake, gear,
  * engine rpm as SCR reports it; a header names each index's driver first. */
 void log_cars(tSituation *s) {
     FILE *f = settings.cars;
     static bool named = false;
     if (!named) {
-        for (int j = 0; j < s->_ncars; j++) fprintf(f, "# %d %s %s\n", j, s->cars[j]->_modName, s->cars[j]->_name);
+        for (int j = 0; j < s->_ncars; j++)
+            fprintf(f, "# %d %s %s\n", s->cars[j]->index, s->cars[j]->_modName, s->cars[j]->_name);
         named = true;
     }
     for (int j = 0; j < s->_ncars; j++) {
         const tCarElt *o = s->cars[j];
         if (o->_state & RM_CAR_STATE_NO_SIMU) continue;
-        fprintf(f, "%.3f %d %d %.3f %.4f %.4f %.3f %.3f %d %.0f\n", s->currentTime, j, o->_laps, o->_distFromStartLine,
+        fprintf(f, "%.3f %d %d %.3f %.4f %.4f %.3f %.3f %d %.0f\n", s->currentTime, o->index, o->_laps, o->_distFromStartLine,
                 o->_speed_x, o->_trkPos.toMiddle / (o->_trkPos.seg->width / 2), o->_accelCmd, o->_brakeCmd, o->_gear,
                 o->_enginerpm * 10);
     }
