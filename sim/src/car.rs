@@ -814,12 +814,17 @@ impl Car {
         let tp = track.locate(at, self.track_pos.segment);
         let seg = &track.segments[tp.segment];
         let to_right = seg.width / 2.0 - tp.to_middle;
-        let (surface, to_right) = if tp.to_middle.abs() <= seg.width / 2.0 {
+        let beyond = tp.to_middle.abs() - seg.width / 2.0;
+        let (border, side) = if tp.to_middle > 0.0 { (&seg.borders[0], &seg.sides[0]) } else { (&seg.borders[1], &seg.sides[1]) };
+        let (surface, to_right) = if beyond <= 0.0 {
             (seg.surface, to_right)
         } else if tp.to_middle > 0.0 {
-            (seg.sides[0].surface, to_right - seg.width)
+            let strip = if beyond <= border.width { border } else { side };
+            (strip.surface, to_right - seg.width)
+        } else if beyond <= border.width {
+            (border.surface, to_right + border.width)
         } else {
-            (seg.sides[1].surface, to_right + seg.sides[1].width)
+            (side.surface, to_right + border.width + side.width)
         };
         // Only bumps need the direction: a smooth surface skips the trigonometry.
         let dir = if surface.roughness == 0.0 {
@@ -1114,35 +1119,45 @@ impl Car {
         self.collide(track);
     }
 
-    /// The barrier at the outer edge of the sides: push back, lose the normal
-    /// speed (rebound 0.5), take damage (collide.cpp, per CG not corners).
+    /// The barriers at the outer edges of the borders and sides, met by the
+    /// body's corners (collide.cpp SimCarCollideXYScene): a corner past one
+    /// pushes the car back in; the barrier's friction takes that share of
+    /// the corner's speed into it and turns it into a spin, its rebound
+    /// takes that share again, and the hit does damage.
     fn collide(&mut self, track: &Track) {
-        let seg = &track.segments[self.track_pos.segment];
-        let half_width = self.params.body[1] / 2.0;
-        let (side, limit) = if self.track_pos.to_middle > 0.0 {
-            (1.0, seg.width / 2.0 + seg.sides[0].width - half_width)
-        } else {
-            (-1.0, seg.width / 2.0 + seg.sides[1].width - half_width)
-        };
-        let depth = self.track_pos.to_middle.abs() - limit;
-        if depth <= 0.0 {
-            return;
-        }
-        // Outward normal of the barrier at the car (left normal of the track).
-        let h = seg.heading_at(self.track_pos.along);
-        let n = [-h.sin() * side, h.cos() * side];
-        self.pos[0] -= n[0] * depth;
-        self.pos[1] -= n[1] * depth;
-        let vn = self.vel[0] * n[0] + self.vel[1] * n[1];
-        if vn > 0.0 {
-            let speed = self.vel[0].hypot(self.vel[1]).max(1e-6);
-            let d = vn * vn / speed;
-            let cos_a = vn / speed;
-            self.damage += 10.0 * (0.5 * d * d + 0.005 * (1.0 - cos_a).abs() * speed) * 0.8;
-            let k = 1.0 + 0.5;
-            self.vel[0] -= k * vn * n[0];
-            self.vel[1] -= k * vn * n[1];
-            self.yaw_rate *= 0.5;
+        let (c, s) = (self.yaw.cos(), self.yaw.sin());
+        let [length, width] = self.params.body;
+        for (fx, fy) in [(0.5, 0.5), (0.5, -0.5), (-0.5, 0.5), (-0.5, -0.5)] {
+            // The corner relative to the centre of gravity, world frame.
+            let r = [fx * length * c - fy * width * s, fx * length * s + fy * width * c];
+            let tp = track.locate([self.pos[0] + r[0], self.pos[1] + r[1]], self.track_pos.segment);
+            let seg = &track.segments[tp.segment];
+            let (i, side) = if tp.to_middle > 0.0 { (0, 1.0) } else { (1, -1.0) };
+            let depth = tp.to_middle.abs() - (seg.width / 2.0 + seg.borders[i].width + seg.sides[i].width);
+            if depth <= 0.0 {
+                continue;
+            }
+            // The barrier's normal, pointing back at the track.
+            let h = seg.heading_at(tp.along);
+            let n = [h.sin() * side, -h.cos() * side];
+            self.pos[0] += n[0] * depth;
+            self.pos[1] += n[1] * depth;
+            let barrier = &seg.barriers[i];
+            // The corner's speed along the normal (negative: into the barrier).
+            let into = n[0] * (self.vel[0] - self.yaw_rate * r[1]) + n[1] * (self.vel[1] + self.yaw_rate * r[0]);
+            // The hit's damage goes by the centre's speed before the barrier acts.
+            let speed = self.vel[0].hypot(self.vel[1]).max(1.0);
+            let cos_a = (self.vel[0] * n[0] + self.vel[1] * n[1]) / speed;
+            let hit = speed * cos_a * cos_a;
+            let taken = into * barrier.friction;
+            self.vel[0] -= n[0] * taken;
+            self.vel[1] -= n[1] * taken;
+            self.yaw_rate = (self.yaw_rate - (n[0] * r[0] + n[1] * r[1]) * taken / 10.0).clamp(-6.0, 6.0);
+            if into < 0.0 {
+                self.damage += barrier.damage * (0.5 * hit * hit + 0.005 * (1.0 - cos_a).abs() * speed) * 0.8;
+                self.vel[0] -= n[0] * into * barrier.rebound;
+                self.vel[1] -= n[1] * into * barrier.rebound;
+            }
         }
         self.track_pos = track.locate(self.pos, self.track_pos.segment);
     }

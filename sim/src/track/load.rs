@@ -120,8 +120,13 @@ impl Track {
 
 /// Side state carried from segment to segment, as TORCS does.
 #[derive(Clone)]
+/// A strip's settings as TORCS carries them from segment to segment
+/// (track4.cpp): a segment that names none keeps the last one's.
 struct SideState {
-    width: f64,
+    /// Width at the segment's start and end, m (a side may taper; a border
+    /// keeps one width).
+    start_width: f64,
+    end_width: f64,
     surface: String,
 }
 
@@ -140,6 +145,8 @@ const GRIP: RangeInclusive<f64> = 0.0..=10.0;
 /// Bump heights and wavelengths, m (torcs-data: up to 0.05 and 0.2..4).
 const ROUGHNESS: RangeInclusive<f64> = 0.0..=1.0;
 const WAVELENGTH: RangeInclusive<f64> = 0.01..=1000.0;
+const REBOUND: RangeInclusive<f64> = 0.0..=1.0;
+const DAMAGE: RangeInclusive<f64> = 0.0..=1000.0;
 const GRID_DISTANCE: RangeInclusive<f64> = -10_000.0..=10_000.0;
 /// Longest lap, m: the O(1) lookup keeps an entry per metre.
 const MAX_LAP: f64 = 100_000.0;
@@ -152,6 +159,8 @@ fn surface(params: &Params, name: &str) -> Result<Surface, ParamsError> {
     let at = format!("Surfaces/{name}");
     Ok(Surface {
         friction: params.num_in(s, &at, "friction", GRIP)?.unwrap_or(Surface::DEFAULT.friction),
+        rebound: params.num_in(s, &at, "rebound", REBOUND)?.unwrap_or(Surface::DEFAULT.rebound),
+        damage: params.num_in(s, &at, "dammage", DAMAGE)?.unwrap_or(Surface::DEFAULT.damage),
         rolling_resistance: params.num_in(s, &at, "rolling resistance", GRIP)?.unwrap_or(Surface::DEFAULT.rolling_resistance),
         roughness: params.num_in(s, &at, "roughness", ROUGHNESS)?.map_or(Surface::DEFAULT.roughness, |r| r / 2.0),
         roughness_wavenumber: params
@@ -178,12 +187,19 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
             Some(s) => params.num_in(s, &format!("Main Track/{name}"), "width", SIDE_WIDTH)?,
             None => None,
         };
+        let width = width.unwrap_or(0.0);
         Ok(SideState {
-            width: width.unwrap_or(0.0),
+            start_width: width,
+            end_width: width,
             surface: s.and_then(|s| s.str("surface")).unwrap_or("grass").to_string(),
         })
     };
+    // Outward from the main track's edge: the border (a kerb, a strip of
+    // grass), then the side, then the barrier.
+    let mut borders = [side_init("Left Border")?, side_init("Right Border")?];
     let mut sides = [side_init("Left Side")?, side_init("Right Side")?];
+    let barrier_init = |name: &str| main.section(name).and_then(|s| s.str("surface")).unwrap_or("barrier").to_string();
+    let mut barriers = [barrier_init("Left Barrier"), barrier_init("Right Barrier")];
 
     let mut segments: Vec<Segment> = Vec::new();
     let mut heights = Heights::default();
@@ -199,13 +215,33 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
             other => return Err(params.error(&at, format!("unknown segment type `{other}`"))),
         };
         material = seg.str("surface").unwrap_or(&material).to_string();
+        // A side tapers from its start width (the last end width unless
+        // given) to its end width (its width unless given).
         for (side, name) in sides.iter_mut().zip(["Left Side", "Right Side"]) {
+            side.start_width = side.end_width;
             if let Some(s) = seg.section(name) {
                 let at = format!("{at}/{name}");
-                let end_width = params.num_in(s, &at, "end width", SIDE_WIDTH)?;
-                side.width = end_width.or(params.num_in(s, &at, "width", SIDE_WIDTH)?).unwrap_or(side.width);
+                let start = params.num_in(s, &at, "start width", SIDE_WIDTH)?.unwrap_or(side.end_width);
+                let width = params.num_in(s, &at, "width", SIDE_WIDTH)?.unwrap_or(start);
+                side.start_width = start;
+                side.end_width = params.num_in(s, &at, "end width", SIDE_WIDTH)?.unwrap_or(width);
                 if let Some(m) = s.str("surface") {
                     side.surface = m.to_string();
+                }
+            }
+        }
+        for (barrier, name) in barriers.iter_mut().zip(["Left Barrier", "Right Barrier"]) {
+            if let Some(m) = seg.section(name).and_then(|s| s.str("surface")) {
+                *barrier = m.to_string();
+            }
+        }
+        for (border, name) in borders.iter_mut().zip(["Left Border", "Right Border"]) {
+            if let Some(s) = seg.section(name) {
+                let at = format!("{at}/{name}");
+                let width = params.num_in(s, &at, "width", SIDE_WIDTH)?.unwrap_or(border.end_width);
+                (border.start_width, border.end_width) = (width, width);
+                if let Some(m) = s.str("surface") {
+                    border.surface = m.to_string();
                 }
             }
         }
@@ -233,9 +269,11 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
         let profile = heights.segment(params, seg, &at, length, width)?;
         let name: Arc<str> = seg.name.as_str().into();
         let main_surface = surface(params, &material)?;
-        let side_values = [
-            Side { width: sides[0].width, surface: surface(params, &sides[0].surface)? },
-            Side { width: sides[1].width, surface: surface(params, &sides[1].surface)? },
+        let side_surfaces = [surface(params, &sides[0].surface)?, surface(params, &sides[1].surface)?];
+        let barrier_surfaces = [surface(params, &barriers[0])?, surface(params, &barriers[1])?];
+        let border_values = [
+            Side { width: borders[0].end_width, surface: surface(params, &borders[0].surface)? },
+            Side { width: borders[1].end_width, surface: surface(params, &borders[1].surface)? },
         ];
         // Sub-segment lengths and radii (track4.cpp: a spiral keeps the
         // length per step and steps the radius so the arcs add up).
@@ -283,7 +321,14 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
                 arc: sub_arc,
                 center,
                 surface: main_surface,
-                sides: side_values,
+                borders: border_values,
+                barriers: barrier_surfaces,
+                // Each sub-segment's side as wide as the taper is at its middle.
+                sides: [0, 1].map(|i| {
+                    let taper = (step as f64 + 0.5) / steps as f64;
+                    let width = sides[i].start_width + (sides[i].end_width - sides[i].start_width) * taper;
+                    Side { width, surface: side_surfaces[i] }
+                }),
                 z: [z_start[0], z_start[1], z_end[0], z_end[1]],
             };
             z_start = z_end;

@@ -43,12 +43,24 @@ pub struct Surface {
     pub roughness: f64,
     /// Their wavenumber `k`, rad/m: 2 pi over the `roughness wavelength`.
     pub roughness_wavenumber: f64,
+    /// As a barrier (where `friction` is the share of a corner's speed into
+    /// it that the barrier takes and turns into a spin; torcs-data's
+    /// barriers 0-1): the share of that speed it takes back (`rebound`).
+    pub rebound: f64,
+    /// As a barrier: the damage scale of a hit (`dammage`).
+    pub damage: f64,
 }
 
 impl Surface {
     /// TORCS's defaults for a surface with no values (track4.cpp).
-    pub const DEFAULT: Surface =
-        Surface { friction: 0.8, rolling_resistance: 0.001, roughness: 0.0, roughness_wavenumber: 2.0 * std::f64::consts::PI };
+    pub const DEFAULT: Surface = Surface {
+        friction: 0.8,
+        rolling_resistance: 0.001,
+        roughness: 0.0,
+        roughness_wavenumber: 2.0 * std::f64::consts::PI,
+        rebound: 0.5,
+        damage: 10.0,
+    };
 
     /// The height of its bumps at `to_right` m from the strip's right edge
     /// and `along` m from the segment's start.
@@ -58,7 +70,8 @@ impl Surface {
     }
 }
 
-/// A strip beside the main track, up to its barrier.
+/// A strip beside the main track: its border (next to the edge: a kerb, a
+/// strip of grass) or, beyond that, its side out to the barrier.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Side {
     /// Width, m (0 when there is none: the barrier is at the track edge).
@@ -94,8 +107,12 @@ pub struct Segment {
     pub center: [f64; 2],
     /// Main track surface.
     pub surface: Surface,
-    /// Strips beside it: left, right.
+    /// Its borders, next to its edges: left, right (width 0: none).
+    pub borders: [Side; 2],
+    /// Its sides, beyond the borders out to the barriers: left, right.
     pub sides: [Side; 2],
+    /// The barriers' surfaces: left, right.
+    pub barriers: [Surface; 2],
     /// Road heights at its corners, m: start left, start right, end left,
     /// end right (track4.cpp's `vertex[..].z`; a flat track is all 0).
     pub z: [f64; 4],
