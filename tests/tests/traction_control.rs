@@ -37,3 +37,24 @@ fn traction_control_laps_within_one_percent_of_torcs() {
         }
     }
 }
+
+/// Where the client leaves the track and meets barriers, the simulator
+/// lets it go on as TORCS does (before barriers met by the body's corners,
+/// with their own friction, it stopped against aalborg's at 571 m and
+/// alpine-1's at 515 m for good). Its flying laps within 1 %; measured:
+/// aalborg +0.61 %, alpine-1 -0.12 % (the first laps, -11.6 and -2.1 %,
+/// hold an excursion that goes differently: RESULTS section 12).
+#[test]
+fn traction_control_laps_on_where_it_meets_barriers() {
+    if !torcs::available("traction_control_laps_on_where_it_meets_barriers") {
+        return;
+    }
+    for (k, track) in ["aalborg", "alpine-1"].into_iter().enumerate() {
+        let real = lap_times(&drive_torcs(track, 2, 3611 + k as u16));
+        let ours = lap_times(&drive_sim(track, 2));
+        eprintln!("{track}: TORCS {real:?}, simulator {ours:?}");
+        assert_eq!(real.len(), 2, "{track}: TORCS laps {real:?}");
+        assert_eq!(ours.len(), 2, "{track}: simulator laps {ours:?}");
+        assert!((ours[1] / real[1] - 1.0).abs() <= 0.01, "{track} lap 2: simulator {:.3} s against TORCS {:.3} s", ours[1], real[1]);
+    }
+}
