@@ -107,14 +107,23 @@ fn grid_back_starts_the_scr_car_behind_the_robots() {
     let cars = std::env::temp_dir().join(format!("scr-cars-{}.txt", std::process::id()));
     let out = std::process::Command::new(torcs::root().join("torcs/race"))
         .env("SCR_TELEMETRY_CARS", &cars)
-        .args(["--track", "g-track-1", "--laps", "1", "--port", "3121", "--opponents", "berniw", "--grid", "back"])
+        .args(["--track", "g-track-1", "--laps", "2", "--port", "3121", "--opponents", "berniw", "--grid", "back"])
         .args(["--keep", "--json"])
         .current_dir(torcs::root())
         .output()
         .expect("torcs/race runs");
     assert!(out.status.success(), "torcs/race: {}", String::from_utf8_lossy(&out.stderr));
     let telemetry = std::fs::read_to_string(&cars).expect("SCR_TELEMETRY_CARS written");
+    // scripts/lap_compare.py puts the two cars' fastest laps side by side.
+    let compare = std::process::Command::new("python3")
+        .arg(torcs::root().join("scripts/lap_compare.py"))
+        .arg(&cars)
+        .output()
+        .expect("python3 runs");
     let _ = std::fs::remove_file(&cars);
+    let text = String::from_utf8_lossy(&compare.stdout);
+    assert!(compare.status.success(), "lap_compare: {}", String::from_utf8_lossy(&compare.stderr));
+    assert!(text.starts_with("berniw: ") && text.contains("| 0-100 |") && text.contains("sectors that cost scr the most"), "{text}");
     let names: Vec<&str> = telemetry.lines().filter(|l| l.starts_with('#')).collect();
     assert!(names.len() == 2 && names[0].starts_with("# 0 berniw ") && names[1].starts_with("# 1 scr "), "the grid, named once: {names:?}");
     for car in ["0", "1"] {
