@@ -160,9 +160,9 @@ def main():
             gap = f"{100 * (sim_best - best) / best:+.2f} %" if best and sim_best else "-"
             sim_clean = sim["off_track_ticks"] == 0 and sim["damage"] == 0
             rows.append((name, best, spread, clean, damage, worst_pos, fmt(sim_best) + ("" if sim_clean else " (off the track)"), gap))
+        # The first robot's best lap over the track's races is the yardstick.
+        lead = robots[opponents[0]] if opponents else None
         for name, best, spread, clean, damage, worst_pos, sim_text, gap in rows:
-            # The first robot's best lap over the track's races is the yardstick.
-            lead = robots[opponents[0]] if opponents else None
             against = f"{100 * (best - lead) / lead:+.1f} % | " if best and lead else ("- | " if opponents else "")
             lines.append(f"| {track} | " + "".join(f"{fmt(robots[r])} | " for r in opponents) + f"{name} | {fmt(best)} | "
                          f"{against}{fmt(spread)} | {'yes' if clean else 'no'} | {damage:.0f} | {worst_pos:.2f} | {sim_text} | {gap} |")

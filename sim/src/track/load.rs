@@ -118,10 +118,9 @@ impl Track {
     }
 }
 
-/// Side state carried from segment to segment, as TORCS does.
-#[derive(Clone)]
 /// A strip's settings as TORCS carries them from segment to segment
 /// (track4.cpp): a segment that names none keeps the last one's.
+#[derive(Clone)]
 struct SideState {
     /// Width at the segment's start and end, m (a side may taper; a border
     /// keeps one width).
