@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Ranks policies by the generalist's selection rule, in the simulator.
+
+    scripts/sim_tour.py --model generalist=models/generalist.model \\
+                        --models-from runs/NAME/snapshots [--tracks A,B,C]
+
+Every model drives 3 laps of every track alone in the embedded simulator
+(`trainer eval`, the bot's brake floor). The rule (docs/RESULTS.md
+section 12): clean on the most tracks first (no tick with |trackPos| > 1,
+no damage, all laps done), then the least sum of the best laps over the
+tracks; a model clean on every track is the pick. The default tracks are
+the generalist's 14 training tracks: the held-out ones are never used to
+choose (README, "Racing against TORCS's robots").
+
+Markdown goes to stdout (and --out), progress to stderr.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TRAINER = os.path.join(ROOT, "target", "release", "trainer")
+TRAINING_TRACKS = ("g-track-2,g-track-3,e-track-1,e-track-2,e-track-3,e-track-6,eroad,ruudskogen,"
+                   "brondehach,alpine-2,street-1,wheel-1,wheel-2,ole-road-1")
+LAPS = 3
+
+
+def tour(model, tracks, brake_floor, env):
+    cmd = [TRAINER, "eval", "--model", model, "--tracks", ",".join(tracks), "--laps", str(LAPS),
+           "--max-ticks", "40000", "--json"]
+    if brake_floor is not None:
+        cmd += ["--brake-floor", str(brake_floor)]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
+    return [row["result"] for row in json.loads(out)]
+
+
+def clean(r):
+    return r["off_track_ticks"] == 0 and r["damage"] == 0 and r["laps"] == LAPS
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", action="append", default=[], metavar="NAME=FILE", help="a model (repeatable)")
+    p.add_argument("--models-from", action="append", default=[], metavar="DIR",
+                   help="also every DIR/*.model, named DIR's last folder/FILE (repeatable)")
+    p.add_argument("--tracks", default=TRAINING_TRACKS, help="comma-separated tracks (default: the 14 training tracks)")
+    p.add_argument("--brake-floor", type=float, help="trainer eval's --brake-floor (default: the bot's)")
+    p.add_argument("--out", help="also write the Markdown here")
+    a = p.parse_args()
+    models = []
+    for spec in a.model:
+        name, _, path = spec.partition("=")
+        if not path or not os.path.exists(path):
+            sys.exit(f"sim_tour: --model {spec!r}: give NAME=FILE of an existing model file")
+        models.append((name, path))
+    for d in a.models_from:
+        if not os.path.isdir(d):
+            sys.exit(f"sim_tour: --models-from {d!r}: not a folder")
+        tag = os.path.basename(os.path.dirname(os.path.abspath(d))) if os.path.basename(d.rstrip("/")) == "snapshots" \
+            else os.path.basename(d.rstrip("/"))
+        models += [(f"{tag}/{f[:-len('.model')]}", os.path.join(d, f)) for f in sorted(os.listdir(d)) if f.endswith(".model")]
+    if not models:
+        sys.exit("sim_tour: give at least one --model NAME=FILE or a --models-from folder with model files")
+    tracks = a.tracks.split(",")
+    venv = os.path.join(ROOT, ".venv")
+    env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH_USE_PYTORCH="1",
+               PATH=os.path.join(venv, "bin") + os.pathsep + os.environ.get("PATH", ""))
+    subprocess.run(["cargo", "build", "-q", "--release", "-p", "trainer"], check=True, cwd=ROOT, env=env)
+
+    rows = []
+    for i, (name, path) in enumerate(models):
+        print(f"sim_tour: {i + 1}/{len(models)} {name}", file=sys.stderr)
+        results = tour(path, tracks, a.brake_floor, env)
+        n_clean = sum(clean(r) for r in results)
+        total = sum(r["best_lap"] for r in results if clean(r))
+        rows.append((name, n_clean, total, results))
+    rows.sort(key=lambda row: (-row[1], row[2]))
+
+    def cell(r):
+        if r["best_lap"] is None:
+            return "no lap"
+        t = f"{r['best_lap']:.2f}"
+        return t if clean(r) else f"{t}*"
+
+    lines = [
+        f"The simulator, alone, {LAPS} laps per track"
+        + (f", --brake-floor {a.brake_floor}" if a.brake_floor is not None else "")
+        + ": best lap, s (* not clean: off the track, damage or laps left). Ranked by clean tracks,"
+        " then the summed best laps of the clean ones.",
+        "",
+        "| policy | clean of " + str(len(tracks)) + " | summed best laps (clean) | " + " | ".join(tracks) + " |",
+        "|---|---|---|" + "---|" * len(tracks),
+    ]
+    for name, n_clean, total, results in rows:
+        lines.append(f"| {name} | {n_clean} | {total:.2f} | " + " | ".join(cell(r) for r in results) + " |")
+    if rows and rows[0][1] == len(tracks):
+        lines += ["", f"The pick: {rows[0][0]} (clean on all {len(tracks)}, {rows[0][2]:.2f} s)."]
+    else:
+        lines += ["", "No policy is clean on every track."]
+    md = "\n".join(lines) + "\n"
+    sys.stdout.write(md)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(md)
+
+
+if __name__ == "__main__":
+    main()
