@@ -886,7 +886,8 @@ impl Car {
         // release starts on the next step); on every later step of the
         // release, with the pedal up, the clutch is opened (drive cut, the
         // engine free) and the accelerator capped at 0.1; new requests wait.
-        // Going up into first or neutral needs no release.
+        // Only a change into neutral needs no release (first from neutral
+        // does: the launch waits for it).
         if self.shift_left > 0.0 {
             self.shift_left -= DT;
             if self.shift_left > 0.0 && transfer > 0.99 {
@@ -896,9 +897,8 @@ impl Car {
         } else {
             let gear = ctl.gear.clamp(-1, 6);
             if gear != self.gear {
-                let up_to_first = gear > self.gear && gear <= 1;
                 self.gear = gear;
-                self.shift_left = if up_to_first { 0.0 } else { p.shift_time };
+                self.shift_left = if gear == 0 { 0.0 } else { p.shift_time };
             }
         }
         let gear_index = if self.gear < 0 { 0 } else { self.gear as usize };

@@ -1,6 +1,6 @@
-//! A race in process: cars on a track, stepped one SCR tick (10 physics
-//! steps, 0.02 s) at a time, with every SCR sensor computed as TORCS's SCR
-//! server does. No sockets, no strings: the trainer and the tests call this.
+//! A race in process: cars on a track, stepped one SCR tick (10 or 11
+//! physics steps, as TORCS's race clock gives them) at a time, with every
+//! SCR sensor computed as TORCS's SCR server does. No sockets, no strings: the trainer and the tests call this.
 
 use std::sync::Arc;
 
@@ -12,16 +12,81 @@ use crate::{
     track::{wrap_angle, Track},
 };
 
-/// Physics steps per control tick (0.02 s).
-pub const STEPS_PER_TICK: u32 = 10;
-/// Control period, s.
-pub const TICK: f64 = DT * STEPS_PER_TICK as f64;
-/// SCR ticks before the green light: TORCS's capture shows 49 messages with
-/// the clock at -0.982 .. -0.022 s, the car held, the engine free.
-pub const PRESTART_TICKS: u32 = 49;
+/// Control period, s: TORCS calls its robots once this much simulated time
+/// has passed (raceengine.cpp's RCM_MAX_DT_ROBOTS); [`RaceClock`] says how
+/// many physics steps that takes.
+pub const TICK: f64 = 0.02;
+/// The most physics steps one tick takes: the tick that spans the green light.
+const MAX_STEPS_PER_TICK: usize = 24;
 /// Focus beams are served at most once per this much race time (the capture
 /// shows a reading every 46-50 ticks).
 const FOCUS_COOLDOWN: f64 = 0.92;
+
+/// TORCS's race clock (raceengine.cpp ReOneStep), emulated step by step in
+/// the same double arithmetic: the simulated time starts at -2 s, grows by
+/// one physics step ([`DT`]) at a time and restarts at 0 at the green light,
+/// and the robots are called whenever it has moved on by at least [`TICK`]
+/// since their last call. As 0.002 is not exact in binary, ten steps sum to
+/// just under 0.02 s at some clock values, and the tick then takes eleven:
+/// 40-70 % of the ticks in a race's first 150 s, none after (TORCS's own
+/// capture: every tick's time reproduced, two tracks, 18,700 ticks). A
+/// fixed ten steps would give a client 10 % more decisions there than it
+/// gets in TORCS.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RaceClock {
+    /// TORCS's `currentTime`, s.
+    now: f64,
+    /// Its value at the robots' last call (`_reLastTime`).
+    last_call: f64,
+    /// Past the green light.
+    running: bool,
+}
+
+/// The physics steps of one tick: whether each runs the race (else the car
+/// waits on the grid), and the clock after it.
+struct TickSteps {
+    steps: [(bool, f64); MAX_STEPS_PER_TICK],
+    len: usize,
+}
+
+impl RaceClock {
+    /// As TORCS sets it before a race (racemain.cpp), up to the robots'
+    /// first call, at -0.98 s.
+    fn at_first_call() -> RaceClock {
+        let mut clock = RaceClock { now: -2.0, last_call: -1.0, running: false };
+        while clock.now - clock.last_call < TICK {
+            clock.now += DT;
+        }
+        clock.last_call = clock.now;
+        clock
+    }
+
+    /// The steps up to the robots' next call.
+    fn advance(&mut self) -> TickSteps {
+        let mut tick = TickSteps { steps: [(false, 0.0); MAX_STEPS_PER_TICK], len: 0 };
+        loop {
+            self.now += DT;
+            if !self.running && self.now >= 0.0 {
+                // The green light resynchronises the clock.
+                self.running = true;
+                self.now = 0.0;
+                self.last_call = 0.0;
+            }
+            tick.steps[tick.len] = (self.running, self.now);
+            tick.len += 1;
+            if self.now - self.last_call >= TICK || tick.len == MAX_STEPS_PER_TICK {
+                self.last_call = self.now;
+                return tick;
+            }
+        }
+    }
+
+    /// The race time the robots read at this call: TORCS's lap clock was
+    /// last set after the step before it.
+    fn reported(&self) -> f64 {
+        self.last_call - DT
+    }
+}
 
 /// How a session is set up.
 #[derive(Clone, Debug)]
@@ -66,6 +131,33 @@ struct RaceState {
     action: Action,
 }
 
+impl RaceState {
+    /// Counts the distance raced and the laps after a physics step that left
+    /// the car `d` metres from the start line at race time `now`: TORCS
+    /// (ReManage) checks the line after every step, so a lap's time has the
+    /// step's resolution, not the tick's.
+    fn follow(&mut self, track: &Track, d: f64, now: f64) {
+        let mut delta = d - self.last_dist;
+        if delta < -track.length / 2.0 {
+            delta += track.length;
+            self.crossings += 1;
+            if !(self.crossings == 1 && self.started_behind) {
+                let lap = now - self.lap_start;
+                self.last_lap = lap;
+                self.lap_times.push(lap);
+                self.best_lap = Some(self.best_lap.map_or(lap, |b: f64| b.min(lap)));
+                self.laps += 1;
+                self.lap_start = now;
+            }
+        } else if delta > track.length / 2.0 {
+            delta -= track.length;
+            self.crossings = self.crossings.saturating_sub(1);
+        }
+        self.dist_raced += delta;
+        self.last_dist = d;
+    }
+}
+
 /// A car's result at the end.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CarResult {
@@ -87,14 +179,14 @@ pub struct Session {
     config: SessionConfig,
     cars: Vec<Car>,
     race: Vec<RaceState>,
-    ticks: u64,
+    clock: RaceClock,
     rng: Rng,
 }
 
 impl Session {
     /// A session at its start grid (call [`Session::reset`] to start).
     pub fn new(config: SessionConfig) -> Session {
-        let mut s = Session { cars: Vec::new(), race: Vec::new(), ticks: 0, rng: Rng::new(0), config };
+        let mut s = Session { cars: Vec::new(), race: Vec::new(), clock: RaceClock::at_first_call(), rng: Rng::new(0), config };
         s.reset(0);
         s
     }
@@ -141,7 +233,7 @@ impl Session {
                 }
             })
             .collect();
-        self.ticks = 0;
+        self.clock = RaceClock::at_first_call();
         self.rng = Rng::new(seed ^ 0x5DEE_CE66_D1CE_5EED);
         self.sensors(0)
     }
@@ -158,18 +250,17 @@ impl Session {
         let race = &mut self.race[0];
         race.started_behind = true;
         race.last_dist = track.dist(&self.cars[0].track_pos);
-        self.ticks = PRESTART_TICKS as u64;
+        // The clock at the robots' first call after the green light.
+        while !self.clock.running {
+            self.clock.advance();
+        }
         self.sensors(0)
     }
 
-    /// Race clock of the current tick, s (negative before the start).
+    /// Race clock of the current tick, s, as the robots read it (negative
+    /// before the start).
     pub fn clock(&self) -> f64 {
-        if self.ticks < PRESTART_TICKS as u64 {
-            -0.982 + TICK * self.ticks as f64
-        } else {
-            // TORCS's clock skips one period at the green light.
-            TICK * (self.ticks - PRESTART_TICKS as u64 + 1) as f64 - 0.002
-        }
+        self.clock.reported()
     }
 
     /// One tick for car 0 alone; returns its next sensors.
@@ -185,52 +276,33 @@ impl Session {
             self.race[i].action = *a;
         }
         let track = self.config.track.clone();
-        let racing = self.ticks + 1 >= PRESTART_TICKS as u64;
+        let tick = self.clock.advance();
         for (car, race) in self.cars.iter_mut().zip(&mut self.race) {
             let a = race.action;
             race.focus_request = a.focus;
-            let mut ctl = Controls {
+            let ctl = Controls {
                 steer: a.steer as f64,
                 accel: a.accel as f64,
                 brake: a.brake as f64,
                 clutch: a.clutch as f64,
                 gear: a.gear,
             };
-            if !racing {
-                // Held on the grid in neutral; the engine revs freely.
-                ctl.gear = 0;
-                for _ in 0..STEPS_PER_TICK {
-                    car.rev_in_neutral(&ctl);
-                }
-                continue;
-            }
             let contacts = car.contacts(&track);
-            for _ in 0..STEPS_PER_TICK {
-                car.step(&ctl, &track, &contacts);
-            }
-        }
-        self.ticks += 1;
-        let now = self.clock();
-        for (car, race) in self.cars.iter().zip(&mut self.race) {
-            let d = track.dist(&car.track_pos);
-            let mut delta = d - race.last_dist;
-            if delta < -track.length / 2.0 {
-                delta += track.length;
-                race.crossings += 1;
-                if !(race.crossings == 1 && race.started_behind) {
-                    let lap = now - race.lap_start;
-                    race.last_lap = lap;
-                    race.lap_times.push(lap);
-                    race.best_lap = Some(race.best_lap.map_or(lap, |b: f64| b.min(lap)));
-                    race.laps += 1;
-                    race.lap_start = now;
+            let mut held = false;
+            for &(running, now) in &tick.steps[..tick.len] {
+                if !running {
+                    // Held on the grid in neutral; the engine revs freely.
+                    // TORCS (simu.cpp) writes neutral over the robot's gear
+                    // then, so the tick that spans the green light ends in
+                    // neutral too: first waits for the next call.
+                    car.rev_in_neutral(&Controls { gear: 0, ..ctl });
+                    held = true;
+                    continue;
                 }
-            } else if delta > track.length / 2.0 {
-                delta -= track.length;
-                race.crossings = race.crossings.saturating_sub(1);
+                let ctl = if held { Controls { gear: 0, ..ctl } } else { ctl };
+                car.step(&ctl, &track, &contacts);
+                race.follow(&track, track.dist(&car.track_pos), now);
             }
-            race.dist_raced += delta;
-            race.last_dist = d;
         }
         self.resolve_contacts();
     }

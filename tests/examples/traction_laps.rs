@@ -18,13 +18,13 @@ use tests::{
 };
 
 fn write_trace(path: &str, stream: &[(Sensors, Action)]) {
-    let mut csv = String::from("t,dist,speed_x,gear,rpm,spin_fr,spin_fl,spin_rr,spin_rl,accel,brake,track_pos\n");
+    let mut csv = String::from("t,dist,speed_x,gear,rpm,spin_fr,spin_fl,spin_rr,spin_rl,accel,brake,track_pos,angle,steer,speed_y,damage\n");
     for (s, a) in stream {
         let w = s.wheel_spin_vel;
         writeln!(
             csv,
-            "{:.3},{:.2},{:.3},{},{:.0},{:.3},{:.3},{:.3},{:.3},{:.2},{:.2},{:.4}",
-            s.cur_lap_time, s.dist_raced, s.speed_x, s.gear, s.rpm, w[0], w[1], w[2], w[3], a.accel, a.brake, s.track_pos
+            "{:.3},{:.2},{:.3},{},{:.0},{:.3},{:.3},{:.3},{:.3},{:.2},{:.2},{:.4},{:.4},{:.3},{:.3},{:.0}",
+            s.cur_lap_time, s.dist_raced, s.speed_x, s.gear, s.rpm, w[0], w[1], w[2], w[3], a.accel, a.brake, s.track_pos, s.angle, a.steer, s.speed_y, s.damage
         )
         .unwrap();
     }

@@ -33,8 +33,10 @@ fn captured_sensors() -> Vec<runtime::Sensors> {
         .collect()
 }
 
-/// Measured: -0.06 and -0.02 % (-0.25 / -0.32 % before the bumps' loads
-/// averaged out, with the cornering stiffness at 0.9 of wheel.cpp's).
+/// Measured: -0.05 and -0.09 % (-0.06 / -0.02 % with every tick 10 physics
+/// steps and first gear taken without a release; -0.25 / -0.32 % before the
+/// bumps' loads averaged out, with the cornering stiffness at 0.9 of
+/// wheel.cpp's).
 #[test]
 fn reference_laps_within_one_percent_of_torcs() {
     // TORCS ticks are 10 or 11 physics steps, so its 7061 ticks are longer
@@ -49,8 +51,10 @@ fn reference_laps_within_one_percent_of_torcs() {
 
 /// The speed from the first second on, against the capture at equal race
 /// time. Measured: during 1-4 s (the wheel-spin moments around the
-/// 1-2-1-2 shifts, which rpm spikes time) 3.7 % off on average, 9.1 % at
-/// worst; during 4-15 s 0.6 % on average, 1.5 % at worst. (With the bumps'
+/// 1-2-1-2 shifts, which rpm spikes time) 2.8 % off on average, 10.7 % at
+/// worst; during 4-15 s 0.6 % on average, 1.5 % at worst. (With every tick
+/// 10 physics steps and first gear taken without a release: 3.7 / 9.1 %
+/// and 0.6 / 1.5 %; with the bumps'
 /// mean load left on the wheels and the cornering stiffness at 0.9 of
 /// wheel.cpp's: 4.3 / 12.7 % and 0.8 / 2.3 %; with the engine
 /// locked to the wheels through each clutch release: 7.1 / 13.8 % and
@@ -104,7 +108,7 @@ fn upshifts(stream: &[runtime::Sensors]) -> Vec<usize> {
 /// change left it (transmission.cpp, engine.cpp); locked to the wheels it
 /// would read their speed in the new gear. For the capture's upshifts into
 /// 2nd and 3rd, the rpm 3 ticks after each change against TORCS's: measured
-/// -1.4 and +1.4 % (locked to the wheels, as the simulator was before: 44 %
+/// -0.2 and +1.8 % (-1.4 and +1.4 % with every tick 10 physics steps; locked to the wheels, as the simulator was before: 44 %
 /// under in 2nd, where the launch's wheel spin has just stopped). The
 /// capture's one upshift into 4th (lap 2, 1,513 m) came from a single tick
 /// over the controller's 8,500 rpm at its 150 km/h cap, where TORCS reads
@@ -122,5 +126,46 @@ fn the_engine_runs_free_while_the_clutch_releases_after_an_upshift() {
         let ((theirs, tg), (mine, mg)) = (rpm_after(&torcs, gear), rpm_after(&ours, gear));
         eprintln!("3 ticks into {gear}: TORCS {theirs:.0} rpm (gear {tg}), simulator {mine:.0} rpm (gear {mg})");
         assert!((mine / theirs - 1.0).abs() <= 0.05, "3 ticks into gear {gear}: {mine:.0} rpm against TORCS's {theirs:.0}");
+    }
+}
+
+/// TORCS calls its robots when its clock, counted in physics steps of
+/// 0.002 s in double precision, has moved on by 0.02 s; at some clock values
+/// that takes 11 steps, so the capture's ticks are 0.020 or 0.022 s apart
+/// (40-70 % of them 0.022 in a race's first 150 s). The simulator's race
+/// clock gives every tick of the capture its time: measured, all of them to
+/// the millisecond. (Lap times restart at the line, which the two cars need
+/// not cross on the same tick: the gaps between ticks are compared.)
+#[test]
+fn every_tick_comes_when_torcs_calls_its_robots() {
+    let torcs = captured_sensors();
+    let (_, ours) = run(torcs.len() - 1, u32::MAX);
+    let gaps = |stream: &[runtime::Sensors]| stream.windows(2).map(|w| w[1].cur_lap_time - w[0].cur_lap_time).collect::<Vec<_>>();
+    let (theirs, mine) = (gaps(&torcs), gaps(&ours));
+    assert_eq!(theirs.len(), mine.len(), "as many ticks as the capture");
+    let mut long = 0;
+    for (i, (t, m)) in theirs.iter().zip(&mine).enumerate().filter(|(_, (t, m))| **t > 0.0 && **m > 0.0) {
+        assert!((t - m).abs() < 5e-4, "tick {i}: {m:.4} s after the one before, TORCS {t:.4} s");
+        long += usize::from(*t > 0.021);
+    }
+    eprintln!("{} ticks, {long} of them 0.022 s", theirs.len());
+    assert!(long > 1000, "the capture has its 11-step ticks ({long})");
+}
+
+/// The green light: TORCS writes neutral over the robot's gear while the
+/// car waits, so the first tick of the race still reads neutral, and first
+/// gear then comes with the clutch's 0.15 s release like any other change
+/// (transmission.cpp): the car stands still for about 0.2 s. The first
+/// 0.5 s after the light against the capture, gear and speed.
+#[test]
+fn the_launch_waits_for_first_gear_as_in_torcs() {
+    let torcs = captured_sensors();
+    let (_, ours) = run(100, 1);
+    let after_green = |stream: &[runtime::Sensors]| stream.iter().filter(|s| s.cur_lap_time > 0.0).take(25).map(|s| (s.gear, s.speed_x)).collect::<Vec<_>>();
+    let (theirs, mine) = (after_green(&torcs), after_green(&ours));
+    eprintln!("TORCS {theirs:?}\nsimulator {mine:?}");
+    for (k, ((tg, tv), (mg, mv))) in theirs.iter().zip(&mine).enumerate() {
+        assert_eq!(tg, mg, "tick {k} after the green light: gear");
+        assert!((tv - mv).abs() <= 1.5, "tick {k} after the green light: {mv:.2} km/h against TORCS's {tv:.2}");
     }
 }

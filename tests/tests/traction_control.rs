@@ -10,11 +10,13 @@ use tests::{
 };
 
 /// Both laps within 1 % on the three tracks of issue 14's table. Measured
-/// (2 laps): g-track-1 -0.90 / +0.20 %, e-track-4 -0.22 / -0.08 %, forza
-/// -0.01 / +0.33 %. g-track-1's first lap hinges on when the client gets
-/// out of a 2nd-3rd shift dither at 80 km/h (at 250 m in the simulator,
-/// 330 m in TORCS): -0.2 to -1.5 % for body settling times of 0.2-1 s
-/// (`sim/src/car.rs` BODY_SETTLING; RESULTS section 10). (Before the bumps'
+/// (2 laps): g-track-1 -0.83 / +0.09 %, e-track-4 -0.06 / -0.05 %, forza
+/// -0.08 / +0.03 %. g-track-1's first lap hinges on when the client gets
+/// out of a 2nd-3rd shift dither at 80 km/h (at 300 m in the simulator,
+/// 340 m in TORCS): -0.2 to -1.5 % for body settling times of 0.2-1 s
+/// (`sim/src/car.rs` BODY_SETTLING; RESULTS section 10). (With every tick
+/// 10 physics steps and first gear taken without a release: -0.90 / +0.20,
+/// -0.22 / -0.08, -0.11 / +0.00 %; before the bumps'
 /// loads averaged out, with the cornering stiffness at 0.9 of wheel.cpp's:
 /// +0.44 / +0.83, -0.14 / -0.04, +0.30 / +0.45 %; before the clutch
 /// release followed TORCS's order: -0.11 / +0.36, -0.20 / -0.08,
@@ -42,8 +44,10 @@ fn traction_control_laps_within_one_percent_of_torcs() {
 /// lets it go on as TORCS does (before barriers met by the body's corners,
 /// with their own friction, it stopped against aalborg's at 571 m and
 /// alpine-1's at 515 m for good). Its flying laps within 1 %; measured:
-/// aalborg +0.61 %, alpine-1 -0.12 % (the first laps, -11.6 and -2.1 %,
-/// hold an excursion that goes differently: RESULTS section 12).
+/// aalborg -0.30 %, alpine-1 +0.02 % (the first laps, -1.8 and -1.9 %,
+/// hold an excursion that goes differently: RESULTS section 13; with every
+/// tick 10 physics steps and first gear taken without a release +0.61 and
+/// -0.12 %, first laps -11.6 and -2.1 %).
 #[test]
 fn traction_control_laps_on_where_it_meets_barriers() {
     if !torcs::available("traction_control_laps_on_where_it_meets_barriers") {
