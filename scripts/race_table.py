@@ -31,6 +31,8 @@ import os
 import subprocess
 import sys
 
+from policy_files import build, named_models
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BOT = os.path.join(ROOT, "target", "release", "bot")
 TRAINER = os.path.join(ROOT, "target", "release", "trainer")
@@ -88,23 +90,9 @@ def main():
     p.add_argument("--port", type=int, default=3601, help="UDP port of the SCR car")
     p.add_argument("--out", help="also write the Markdown here")
     a = p.parse_args()
-    models = []
-    for spec in a.model:
-        name, _, path = spec.partition("=")
-        if not path or not os.path.exists(path):
-            sys.exit(f"race_table: --model {spec!r}: give NAME=FILE of an existing model file")
-        models.append((name, path))
-    if a.models_from:
-        files = sorted(f for f in os.listdir(a.models_from) if f.endswith(".model"))
-        models += [(f[:-len(".model")], os.path.join(a.models_from, f)) for f in files]
-    if not models:
-        sys.exit("race_table: give at least one --model NAME=FILE or a --models-from folder with model files")
+    models = named_models("race_table", a.model, [a.models_from] if a.models_from else [], tag_folders=False)
     opponents = [] if a.opponents == "none" else a.opponents.split(",")
-    # The trainer links libtorch from the project's .venv (`make setup`), as the Makefile builds it.
-    venv = os.path.join(ROOT, ".venv")
-    env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH_USE_PYTORCH="1",
-               PATH=os.path.join(venv, "bin") + os.pathsep + os.environ.get("PATH", ""))
-    subprocess.run(["cargo", "build", "-q", "--release", "-p", "bot", "-p", "trainer"], check=True, cwd=ROOT, env=env)
+    build(["bot", "trainer"])
 
     lines = [
         f"TORCS 1.3.7 (SCR car on the {a.grid} of the grid, {' and '.join(opponents) or 'no robots'} in car1-trb1, "

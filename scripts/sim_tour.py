@@ -21,6 +21,8 @@ import os
 import subprocess
 import sys
 
+from policy_files import build, named_models
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 TRAINING_TRACKS = ("g-track-2,g-track-3,e-track-1,e-track-2,e-track-3,e-track-6,eroad,ruudskogen,"
@@ -50,25 +52,9 @@ def main():
     p.add_argument("--brake-floor", type=float, help="trainer eval's --brake-floor (default: the bot's)")
     p.add_argument("--out", help="also write the Markdown here")
     a = p.parse_args()
-    models = []
-    for spec in a.model:
-        name, _, path = spec.partition("=")
-        if not path or not os.path.exists(path):
-            sys.exit(f"sim_tour: --model {spec!r}: give NAME=FILE of an existing model file")
-        models.append((name, path))
-    for d in a.models_from:
-        if not os.path.isdir(d):
-            sys.exit(f"sim_tour: --models-from {d!r}: not a folder")
-        tag = os.path.basename(os.path.dirname(os.path.abspath(d))) if os.path.basename(d.rstrip("/")) == "snapshots" \
-            else os.path.basename(d.rstrip("/"))
-        models += [(f"{tag}/{f[:-len('.model')]}", os.path.join(d, f)) for f in sorted(os.listdir(d)) if f.endswith(".model")]
-    if not models:
-        sys.exit("sim_tour: give at least one --model NAME=FILE or a --models-from folder with model files")
+    models = named_models("sim_tour", a.model, a.models_from, tag_folders=True)
     tracks = a.tracks.split(",")
-    venv = os.path.join(ROOT, ".venv")
-    env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH_USE_PYTORCH="1",
-               PATH=os.path.join(venv, "bin") + os.pathsep + os.environ.get("PATH", ""))
-    subprocess.run(["cargo", "build", "-q", "--release", "-p", "trainer"], check=True, cwd=ROOT, env=env)
+    env = build(["trainer"])
 
     rows = []
     for i, (name, path) in enumerate(models):
