@@ -710,8 +710,10 @@ impl Tour {
     }
 
     /// Clean laps first, then laps at all (a drive that hits a wall and
-    /// goes on beats one that stops), then less time for them (2 laps fit
-    /// in the 240 s of an evaluation).
+    /// goes on beats one that stops), then less time for them. The 240 s
+    /// of an evaluation hold 2 laps of most tracks; on the longest
+    /// (e-track-2, wheel-2, ole-road-1: laps of 125-135 s) a drive gets its
+    /// second lap in only by being fast, and scores it then.
     fn score(&self) -> f64 {
         let clean_laps = if self.clean { self.laps as f64 } else { 0.0 };
         clean_laps * 1e7 + self.laps as f64 * 1e5 - self.lap_time_sum
