@@ -1,6 +1,7 @@
 //! A race in process: cars on a track, stepped one SCR tick (10 or 11
 //! physics steps, as TORCS's race clock gives them) at a time, with every
-//! SCR sensor computed as TORCS's SCR server does. No sockets, no strings: the trainer and the tests call this.
+//! SCR sensor computed as TORCS's SCR server does. No sockets, no strings:
+//! the trainer and the tests call this.
 
 use std::sync::Arc;
 
