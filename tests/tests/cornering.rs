@@ -8,18 +8,18 @@ use tests::{
     drive, torcs,
 };
 
+/// Where the standing start is over at these speeds, m.
+const LAUNCH_M: f32 = 100.0;
+
 /// The drift off the centre line, stretch by stretch (50 m), against
 /// TORCS's: at 100 km/h over the lap, at 120 km/h, where both cars leave
 /// the track in turn 3 (the radius-60 m left at 1,100-1,250 m), over the
 /// stretches both stay on it. Measured: 100 km/h 0.008 apart on average,
-/// 0.042 at worst (1,200 m); 120 km/h 0.013 and 0.069 (1,450 m, just after
+/// 0.042 at worst (1,200 m); 120 km/h 0.013 and 0.071 (1,450 m, just after
 /// turn 3). The simulator before its bumps' loads averaged out (RESULTS
 /// section 10): 0.054 and 0.348 at 120 km/h, and 0.008 / 0.042 at 100 km/h
 /// only with its cornering stiffness lowered to 0.9 of wheel.cpp's. The
 /// bars fail at a change of half those gaps.
-/// Where the standing start is over at these speeds, m.
-const LAUNCH_M: f32 = 100.0;
-
 #[test]
 fn cornering_drifts_as_in_torcs_up_to_the_limit() {
     if !torcs::available("cornering_drifts_as_in_torcs_up_to_the_limit") {
