@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 
 
 def named_models(prog, specs, folders, tag_folders):

@@ -31,11 +31,9 @@ import os
 import subprocess
 import sys
 
-from policy_files import build, named_models
+from policy_files import ROOT, TRAINER, build, named_models
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BOT = os.path.join(ROOT, "target", "release", "bot")
-TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 ROBOTS = ["berniw", "inferno"]
 
 

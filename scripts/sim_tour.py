@@ -17,14 +17,11 @@ Markdown goes to stdout (and --out), progress to stderr.
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 
-from policy_files import build, named_models
+from policy_files import TRAINER, build, named_models
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TRAINER = os.path.join(ROOT, "target", "release", "trainer")
 TRAINING_TRACKS = ("g-track-2,g-track-3,e-track-1,e-track-2,e-track-3,e-track-6,eroad,ruudskogen,"
                    "brondehach,alpine-2,street-1,wheel-1,wheel-2,ole-road-1")
 LAPS = 3
