@@ -55,7 +55,7 @@ impl RaceClock {
     /// first call, at -0.98 s.
     fn at_first_call() -> RaceClock {
         let mut clock = RaceClock { now: -2.0, last_call: -1.0, running: false };
-        while clock.now - clock.last_call < TICK {
+        while !clock.robots_due() {
             clock.now += DT;
         }
         clock.last_call = clock.now;
@@ -75,11 +75,16 @@ impl RaceClock {
             }
             tick.steps[tick.len] = (self.running, self.now);
             tick.len += 1;
-            if self.now - self.last_call >= TICK || tick.len == MAX_STEPS_PER_TICK {
+            if self.robots_due() || tick.len == MAX_STEPS_PER_TICK {
                 self.last_call = self.now;
                 return tick;
             }
         }
+    }
+
+    /// ReOneStep's test: a tick's worth of simulated time since the last call.
+    fn robots_due(&self) -> bool {
+        self.now - self.last_call >= TICK
     }
 
     /// The race time the robots read at this call: TORCS's lap clock was
