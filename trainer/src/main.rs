@@ -256,6 +256,12 @@ struct TrainArgs {
     /// Minibatch size.
     #[arg(long, default_value_t = 32)]
     batch: usize,
+    /// Replay capacity in transitions (decisions); the oldest are overwritten
+    /// when it is full. 100,000 is DDPG-Keras-Torcs's; a run on many tracks
+    /// may keep all of its steps (docs/RESULTS.md section 14). Fixed for a run:
+    /// --resume refuses another.
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
+    buffer: u64,
     /// Hidden layer widths, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "300,600")]
     hidden: Vec<i64>,
@@ -497,6 +503,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         checkpoint_every: a.checkpoint_every.max(1),
         agent: AgentConfig {
             batch: a.batch,
+            buffer: a.buffer as usize,
             hidden: a.hidden.clone(),
             actor_warmup: a.actor_warmup,
             lr_actor: a.lr_actor,

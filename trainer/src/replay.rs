@@ -54,6 +54,11 @@ impl Replay {
         self.len
     }
 
+    /// Transitions it can hold.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
     /// Whether it holds none.
     pub fn is_empty(&self) -> bool {
         self.len == 0

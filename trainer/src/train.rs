@@ -443,6 +443,9 @@ fn truncate_metrics(path: &Path, rows: u64) -> Result<()> {
 
 /// Runs (or resumes) a training run into `out`.
 pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, quiet: bool) -> Result<TrainOutcome> {
+    if config.agent.buffer < config.agent.batch {
+        bail!("--buffer {} is smaller than --batch {}: no minibatch could be drawn", config.agent.buffer, config.agent.batch);
+    }
     fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let metrics_path = out.join("metrics.csv");
     tch::manual_seed(config.seed as i64);
@@ -459,6 +462,9 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         agent.load(&named)?;
         average.load(&named)?;
         replay = Replay::load(&named)?;
+        if replay.capacity() != config.agent.buffer {
+            bail!("{} holds a replay buffer of {} transitions; resume it with --buffer {} (or train into a new --out)", out.display(), replay.capacity(), replay.capacity());
+        }
         progress = saved;
         truncate_metrics(&metrics_path, progress.metrics_rows)?;
         // The command that started the run stays its provenance; one that

@@ -425,6 +425,25 @@ fn corrupted_checkpoint_is_a_clear_error() {
 }
 
 #[test]
+fn the_replay_capacity_is_fixed_for_a_run_and_never_below_a_minibatch() {
+    let dir = run_dir("buffer");
+    let mut short = small(Algo::Td3, 500);
+    short.agent.buffer = 300;
+    train(&short, &dir, false, Device::Cpu, true).unwrap();
+    // The run's 500 steps went round the 300-slot ring: a resume with the
+    // default capacity would silently train on another buffer; it is refused.
+    let mut longer = small(Algo::Td3, 800);
+    let e = format!("{:#}", train(&longer, &dir, true, Device::Cpu, true).unwrap_err());
+    assert!(e.contains("replay buffer of 300") && e.contains("--buffer 300"), "{e}");
+    longer.agent.buffer = 300;
+    train(&longer, &dir, true, Device::Cpu, true).unwrap();
+    let mut tiny = small(Algo::Td3, 200);
+    tiny.agent.buffer = tiny.agent.batch - 1;
+    let e = format!("{:#}", train(&tiny, &run_dir("buffer-tiny"), false, Device::Cpu, true).unwrap_err());
+    assert!(e.contains("smaller than --batch"), "{e}");
+}
+
+#[test]
 fn trains_against_an_scr_server_with_restarts() {
     // `sim serve` in a thread; episodes of 100 ticks end with (meta 1).
     let (ports, _server) = tests::race::start_server("opgd-oval", 50, 1);
