@@ -292,6 +292,16 @@ impl RaceLog {
     }
 }
 
+/// A command-line number in [0, 1] (a pedal's value, a rate), as a clap
+/// value parser: the bot's and the trainer's options share it.
+pub fn parse_unit_interval(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("{v} is not in [0, 1]")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// How long the lap clock may run backwards between two messages of one
 /// lap, s: further back is the next lap's clock (it restarts at the line),
 /// nearer is an older message arriving late. A reordering of 50 ticks is
@@ -578,6 +588,16 @@ fn is_timeout(e: &io::Error) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_unit_interval_option_names_what_is_wrong_with_a_value() {
+        assert_eq!(parse_unit_interval("0.15"), Ok(0.15));
+        assert_eq!(parse_unit_interval("1"), Ok(1.0));
+        assert_eq!(parse_unit_interval("1.5").unwrap_err(), "1.5 is not in [0, 1]");
+        assert_eq!(parse_unit_interval("-0").map(f64::abs), Ok(0.0));
+        assert!(parse_unit_interval("NaN").is_err(), "NaN is in no interval");
+        assert!(parse_unit_interval("a lot").unwrap_err().contains("invalid float"));
+    }
 
     #[test]
     fn the_lap_clock_orders_messages_across_the_line() {

@@ -79,11 +79,7 @@ struct Args {
 }
 
 fn brake_floor(s: &str) -> Result<f32, String> {
-    match s.parse::<f32>() {
-        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
-        Ok(v) => Err(format!("{v} is not in [0, 1]")),
-        Err(e) => Err(e.to_string()),
-    }
+    bot::parse_unit_interval(s).map(|v| v as f32)
 }
 
 /// The runtime's backends, as the command line names them.

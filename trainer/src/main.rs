@@ -479,11 +479,7 @@ fn unit(s: &str) -> Result<f32, String> {
 
 /// A rate per update: a number in [0, 1].
 fn rate(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
-        Ok(v) => Err(format!("{v} is not in [0, 1]")),
-        Err(e) => Err(e.to_string()),
-    }
+    bot::parse_unit_interval(s)
 }
 
 fn train_config(a: &TrainArgs) -> TrainConfig {
