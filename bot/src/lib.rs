@@ -302,6 +302,12 @@ pub fn parse_unit_interval(s: &str) -> Result<f64, String> {
     }
 }
 
+/// A pedal's value ([`parse_unit_interval`] as the controls' `f32`): the
+/// bot's and `trainer eval`'s `--brake-floor`.
+pub fn parse_pedal(s: &str) -> Result<f32, String> {
+    parse_unit_interval(s).map(|v| v as f32)
+}
+
 /// How long the lap clock may run backwards between two messages of one
 /// lap, s: further back is the next lap's clock (it restarts at the line),
 /// nearer is an older message arriving late. A reordering of 50 ticks is
@@ -593,6 +599,7 @@ mod tests {
     fn a_unit_interval_option_names_what_is_wrong_with_a_value() {
         assert_eq!(parse_unit_interval("0.15"), Ok(0.15));
         assert_eq!(parse_unit_interval("1"), Ok(1.0));
+        assert_eq!(parse_pedal("0.15"), Ok(0.15_f32));
         assert_eq!(parse_unit_interval("1.5").unwrap_err(), "1.5 is not in [0, 1]");
         assert_eq!(parse_unit_interval("-0").map(f64::abs), Ok(0.0));
         assert!(parse_unit_interval("NaN").is_err(), "NaN is in no interval");

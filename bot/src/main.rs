@@ -74,12 +74,8 @@ struct Args {
     /// own). The policies trained here hold a little brake with the
     /// throttle down, which costs pace on the straights (docs/RESULTS.md
     /// section 12).
-    #[arg(long, default_value_t = DriverConfig::default().brake_floor, value_parser = brake_floor)]
+    #[arg(long, default_value_t = DriverConfig::default().brake_floor, value_parser = bot::parse_pedal)]
     brake_floor: f32,
-}
-
-fn brake_floor(s: &str) -> Result<f32, String> {
-    bot::parse_unit_interval(s).map(|v| v as f32)
 }
 
 /// The runtime's backends, as the command line names them.

@@ -285,7 +285,7 @@ struct TrainArgs {
     /// Brake pulses: chance per decision (times epsilon) that exploration
     /// starts one, the brake at a random level in [0.2, 1] and the throttle
     /// lifted (0: none).
-    #[arg(long, default_value_t = 0.1, value_parser = rate)]
+    #[arg(long, default_value_t = 0.1, value_parser = bot::parse_unit_interval)]
     brake_chance: f64,
     /// A brake pulse holds for a random 1..=N decisions.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
@@ -294,12 +294,12 @@ struct TrainArgs {
     /// random point of the track at a random speed (0-200 km/h) instead of
     /// on the grid; evaluations always start on the grid [default: 0.5 on
     /// the simulator; an SCR server always starts on the grid: 0].
-    #[arg(long, value_parser = rate)]
+    #[arg(long, value_parser = bot::parse_unit_interval)]
     random_starts: Option<f64>,
     /// Exploring starts fall linearly from --random-starts at step 0 to
     /// this fraction of it at the last step (1: constant; 0: the run ends
     /// on grid starts only, the start every evaluation drives).
-    #[arg(long, default_value_t = 1.0, value_parser = rate)]
+    #[arg(long, default_value_t = 1.0, value_parser = bot::parse_unit_interval)]
     random_starts_end: f64,
     /// OPGD: action refinement steps K through f_grad written into the
     /// model file (the runtime refines each action K times; evaluations
@@ -356,7 +356,7 @@ struct TrainArgs {
     /// Export (and evaluate) a running average of the actor's weights at
     /// this rate per update instead of the actor itself (uniform over the
     /// first 1/rate updates); 0: the actor.
-    #[arg(long, default_value_t = 0.0, value_parser = rate)]
+    #[arg(long, default_value_t = 0.0, value_parser = bot::parse_unit_interval)]
     policy_average: f64,
     /// No progress bar.
     #[arg(long)]
@@ -447,7 +447,7 @@ struct EvalArgs {
     decision_ticks: u32,
     /// A policy's brake under this counts as none, as the bot drives (its
     /// --brake-floor; 0: the policy's own brake, as in training episodes).
-    #[arg(long, default_value_t = runtime::DriverConfig::default().brake_floor, value_parser = unit)]
+    #[arg(long, default_value_t = runtime::DriverConfig::default().brake_floor, value_parser = bot::parse_pedal)]
     brake_floor: f32,
     /// Print JSON.
     #[arg(long)]
@@ -470,16 +470,6 @@ fn device(cpu: bool) -> Device {
     } else {
         Device::cuda_if_available()
     }
-}
-
-/// A pedal's value: a number in [0, 1].
-fn unit(s: &str) -> Result<f32, String> {
-    rate(s).map(|v| v as f32)
-}
-
-/// A rate per update: a number in [0, 1].
-fn rate(s: &str) -> Result<f64, String> {
-    bot::parse_unit_interval(s)
 }
 
 fn train_config(a: &TrainArgs) -> TrainConfig {
