@@ -86,20 +86,36 @@ fn asha_stops_poor_trials_early() {
     let Some(_ray) = one_ray() else { return };
     let out = sweep_dir("asha");
     std::fs::create_dir_all(&out).unwrap();
-    // Half the trials start with the brake held (brake bias +5): they barely
-    // move, so their returns fall far below the others'.
+    // Half the trials cut every episode at 20 ticks and ASHA compares
+    // episode lengths, so those are the poor ones whatever the learning
+    // does: every episode starts from the grid (no random starts) and no
+    // car leaves the track within 20 ticks of a standing start. 4,000 steps
+    // take seconds, long enough for Tune's stop to reach a trial cut at a
+    // rung of 100 or 200 steps (a whole run of 400 steps took 0.4 s on CI,
+    // over before the stop arrived).
     let file = out.with_extension("toml");
-    std::fs::write(&file, "[grid]\nbrake_bias = [-5.0, 5.0]\nseed = [0, 1, 2]\n").unwrap();
-    let args = ["--algos", "ddpg", "--file", file.to_str().unwrap(), "--scheduler", "asha", "--grace-steps", "100"];
-    assert!(sweep(&out, 400, &args).status().unwrap().success());
+    std::fs::write(&file, "[grid]\nmax_episode_ticks = [400, 20]\nseed = [0, 1, 2]\n").unwrap();
+    let args = ["--algos", "ddpg", "--file", file.to_str().unwrap(), "--random-starts", "0", "--scheduler", "asha", "--metric", "length", "--grace-steps", "100"];
+    let steps = 4000;
+    assert!(sweep(&out, steps, &args).status().unwrap().success());
     let all = trials(&out);
     assert_eq!(all.len(), 6);
-    let stopped: Vec<_> = all.iter().filter(|t| !t.finished).collect();
-    assert!(!stopped.is_empty(), "ASHA stopped no trial");
-    assert!(stopped.len() < all.len());
-    for t in &stopped {
-        let steps = std::fs::read_to_string(t.dir.join("metrics.csv")).unwrap().lines().count();
-        assert!(steps > 1, "a stopped trial reported before it was stopped");
+    let short = |t: &&trainer::sweep::Trial| t.config.max_episode_ticks == 20;
+    // The first trial at a rung has nothing to be compared with, so the
+    // first short-episode trial may run on; the later ones meet a longer
+    // trial's length at a rung and are cut there. The first long trial
+    // leads the others to every rung, so it meets only short lengths and
+    // runs to the end.
+    let short_stopped = all.iter().filter(short).filter(|t| !t.finished).count();
+    assert!(short_stopped >= 2, "ASHA stopped {short_stopped} of the 3 short-episode trials");
+    assert!(all.iter().any(|t| !short(&t) && t.finished), "no long-episode trial ran to its policy.model");
+    for t in all.iter().filter(|t| !t.finished) {
+        let rows = std::fs::read_to_string(t.dir.join("metrics.csv")).unwrap();
+        let last_step: u64 = rows.lines().last().unwrap().split(',').next().unwrap().parse().unwrap_or(0);
+        assert!(last_step >= 100, "{}: a stopped trial reached a rung (100 steps at the least) before it was stopped", t.dir.display());
+        if short(&t) {
+            assert!(last_step <= steps / 4, "{}: a short-episode trial is cut at an early rung, not after {last_step} steps", t.dir.display());
+        }
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("stopped early by the scheduler"), "{summary}");
