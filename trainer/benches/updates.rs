@@ -152,6 +152,7 @@ fn bench_model() -> (Vec<u8>, String) {
         grad_net: None,
         imitation_steps: 0,
         eval_every: 0,
+        eval_laps: 2,
         snapshots: false,
         policy_average: 0.0,
         random_starts: 0.0,

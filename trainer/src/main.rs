@@ -344,10 +344,15 @@ struct TrainArgs {
     /// and the actor fitted to its actions (behaviour cloning) before RL.
     #[arg(long, default_value_t = 0)]
     imitate: u64,
-    /// Evaluate every N steps (2 laps with the runtime); the best goes to
-    /// best.model, every result to evals.csv; 0 = never.
+    /// Evaluate every N steps (--eval-laps laps of every training track with
+    /// the runtime); the best goes to best.model, every result to
+    /// evals.csv; 0 = never.
     #[arg(long, default_value_t = 5000)]
     eval_every: u64,
+    /// Laps of each evaluation on every track, in at most 120 s a lap (3
+    /// catches the fast policies that leave the track on the third).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
+    eval_laps: u32,
     /// Also keep each clean evaluation's model as OUT/snapshots/STEP.model
     /// (about 1.5 MB each), to pick one by racing them in real TORCS:
     /// `scripts/race_table.py --models-from OUT/snapshots`.
@@ -519,6 +524,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,
         eval_every: a.eval_every,
+        eval_laps: a.eval_laps,
         snapshots: a.snapshots,
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),

@@ -110,10 +110,16 @@ pub struct TrainConfig {
     /// to its actions (behaviour cloning); 0 = learn from scratch.
     #[serde(default)]
     pub imitation_steps: u64,
-    /// Evaluate the policy (with the runtime, 2 laps) every this many steps
-    /// and keep the best as `best.model`; 0 = never.
+    /// Evaluate the policy (with the runtime, `eval_laps` laps of every
+    /// training track) every this many steps and keep the best as
+    /// `best.model`; 0 = never.
     #[serde(default)]
     pub eval_every: u64,
+    /// Laps of each evaluation, on every track (2: the flying lap and the
+    /// one before it; 3 sees what a policy does once its tyres and line
+    /// have drifted, where the fast ones leave the track).
+    #[serde(default = "two")]
+    pub eval_laps: u32,
     /// Also keep every clean evaluation's model as `snapshots/STEP.model`,
     /// to choose among them by racing them elsewhere (real TORCS:
     /// `scripts/race_table.py --models-from OUT/snapshots`).
@@ -157,6 +163,10 @@ pub struct TrainConfig {
 
 fn one() -> u32 {
     1
+}
+
+fn two() -> u32 {
+    2
 }
 
 fn full_width() -> f32 {
@@ -252,7 +262,7 @@ struct Progress {
     brake_pulse: BrakePulse,
 }
 
-/// One evaluation of the policy during training: 2 laps driven by the
+/// One evaluation of the policy during training: `eval_laps` laps driven by the
 /// runtime, no noise.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EvalRow {
@@ -683,7 +693,8 @@ impl EpisodeTrace {
     }
 }
 
-/// One evaluation: 2 laps with the runtime on every training track.
+/// One evaluation: `eval_laps` laps with the runtime on every training
+/// track.
 struct Tour {
     /// Never off the track on any of them.
     clean: bool,
@@ -701,10 +712,11 @@ struct Tour {
 }
 
 impl Tour {
-    fn drive(model: &[u8], tracks: &[&str]) -> Result<Tour> {
+    /// Every track for `laps` laps in at most 120 s (6,000 ticks) a lap.
+    fn drive(model: &[u8], tracks: &[&str], laps: u32) -> Result<Tour> {
         let mut tour = Tour { clean: true, laps: 0, lap_time_sum: 0.0, flying_lap: Some(0.0), max_abs_track_pos: 0.0, first_off_m: None };
         for track in tracks {
-            let r = crate::eval::evaluate(model, track, 2, 12_000, None)?;
+            let r = crate::eval::evaluate(model, track, laps, 6_000 * u64::from(laps), None)?;
             tour.clean &= r.off_track_ticks == 0;
             tour.laps += r.laps;
             tour.lap_time_sum += r.lap_times.iter().sum::<f64>();
@@ -716,22 +728,22 @@ impl Tour {
     }
 
     /// Clean laps first, then laps at all (a drive that hits a wall and
-    /// goes on beats one that stops), then less time for them. The 240 s
-    /// of an evaluation hold 2 laps of most tracks; on the longest
-    /// (e-track-2, wheel-2, ole-road-1: laps of 125-135 s) a drive gets its
-    /// second lap in only by being fast, and scores it then.
+    /// goes on beats one that stops), then less time for them. The 120 s
+    /// a lap hold a lap of most tracks; on the longest (e-track-2, wheel-2,
+    /// ole-road-1: laps of 125-135 s) a drive gets its last lap in only by
+    /// being fast, and scores it then.
     fn score(&self) -> f64 {
         let clean_laps = if self.clean { self.laps as f64 } else { 0.0 };
         clean_laps * 1e7 + self.laps as f64 * 1e5 - self.lap_time_sum
     }
 }
 
-/// Drives 2 laps of every training track with the runtime and keeps the
+/// Drives `eval_laps` laps of every training track with the runtime and keeps the
 /// model as `best.model` when it beats the best so far ([`Tour::score`]).
 fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig, progress: &mut Progress, ticks: u64, out: &Path) -> Result<()> {
     let drive = |policy: &Mlp| -> Result<(Vec<u8>, Tour)> {
         let bytes = model_file(agent, policy, config, progress.step, &git_revision())?;
-        let tour = Tour::drive(&bytes, &config.tracks())?;
+        let tour = Tour::drive(&bytes, &config.tracks(), config.eval_laps)?;
         Ok((bytes, tour))
     };
     let (bytes, r) = drive(average.policy(agent.actor()))?;
@@ -840,4 +852,23 @@ pub fn export_checkpoint(out: &Path, device: Device) -> Result<Vec<u8>> {
     let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
     average.load(&named)?;
     model_file(agent.as_ref(), average.policy(agent.actor()), &config, progress.step, &git_revision())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Tour;
+
+    /// An evaluation drives as many laps as asked on every track: the
+    /// shipped specialist, clean on g-track-1 lap after lap, scores each.
+    #[test]
+    fn an_evaluation_drives_the_laps_it_is_asked_for_on_every_track() {
+        let model = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/g-track-1.model")).unwrap();
+        let (one, three) = (Tour::drive(&model, &["g-track-1"], 1).unwrap(), Tour::drive(&model, &["g-track-1", "g-track-1"], 3).unwrap());
+        assert!(one.clean && three.clean);
+        assert_eq!((one.laps, three.laps), (1, 6));
+        assert_eq!(one.flying_lap, None, "one lap has no flying lap");
+        let flying = three.flying_lap.expect("the second lap of each");
+        assert!(three.lap_time_sum > 2.0 * flying && one.lap_time_sum > flying / 2.0, "{} {flying}", three.lap_time_sum);
+        assert!(three.score() > one.score(), "more clean laps score higher");
+    }
 }

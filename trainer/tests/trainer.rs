@@ -64,6 +64,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         grad_net: None,
         imitation_steps: 0,
         eval_every: 0,
+        eval_laps: 2,
         snapshots: false,
         policy_average: 0.0,
         random_starts: 0.0,
