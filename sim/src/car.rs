@@ -950,9 +950,15 @@ impl Car {
         };
         let downhill = [g_along * ch - g_left * sh, g_along * sh + g_left * ch];
 
-        // Loads: static weight, fuel, downforce, quasi-static transfer.
+        // Loads: static weight, fuel, downforce, quasi-static transfer. A
+        // car held to the road's vertical curve presses into a dip and goes
+        // light over a crest by m v^2 d2z/ds2 (TORCS's body rides its
+        // springs over the profile; over e-track-2's crest at 1,880 m at
+        // 150 km/h that is 0.98 g: the car keeps little but its downforce,
+        // and TORCS's car runs wide there).
         let m = p.mass + self.fuel;
-        let weight = m * G * grade.cos() * bank.cos();
+        let v_along = self.vel[0] * ch + self.vel[1] * sh;
+        let weight = (m * G * grade.cos() * bank.cos() + m * v_along * v_along * seg.z_curvature_at(self.track_pos.along)).max(0.0);
         let static_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
         // No more load moves than the axle it leaves carries: beyond that the
         // car would tip over, and the extra load feeds the tyre forces that

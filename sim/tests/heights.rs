@@ -61,3 +61,63 @@ fn a_car_rolling_uphill_slows_sooner_than_downhill() {
     let (uphill, downhill) = (coast(start("segment line6b")), coast(start("segment line6c")));
     assert!(uphill + 2.0 < downhill, "after 2 s: uphill {uphill:.1} km/h, downhill {downhill:.1} km/h");
 }
+
+/// A car's summed wheel loads over the last physics step of the first tick
+/// after it is set down rolling at `kmh` at `dist` m of `track`, and the
+/// road's vertical curvature where that tick leaves it.
+fn loads_at(track: &Arc<Track>, dist: f64, kmh: f64) -> (f64, f64) {
+    let mut s = Session::new(SessionConfig::new(track.clone()));
+    s.reset_rolling(0, dist, 0.0, kmh / 3.6);
+    s.step(&runtime::Action { gear: 4, ..runtime::Action::default() });
+    let car = &s.cars()[0];
+    (car.wheels.iter().map(|w| w.load).sum(), track.segments[car.track_pos.segment].z_curvature_at(car.track_pos.along))
+}
+
+#[test]
+fn a_crest_lightens_the_car_and_a_dip_presses_it_down() {
+    // e-track-2 climbs at 10 % to a crest at 1,885 m and falls at 10 %
+    // from 1,930 m: over the crest the profile curves down by 0.0056 /m,
+    // which at 150 km/h asks 0.98 g of the car to stay on the road; the
+    // dip after 1,940 m curves up by about 0.002 /m.
+    let hilly = Arc::new(Track::load("e-track-2").unwrap());
+    let flat = Arc::new(Track::load("opgd-speedway").unwrap());
+    let kmh = 150.0;
+    let (level, _) = loads_at(&flat, 100.0, kmh);
+    // Crawling over the crest, the car weighs what it does on the level.
+    let (weight, _) = loads_at(&flat, 100.0, 10.0);
+    let (crawl, _) = loads_at(&hilly, 1882.0, 10.0);
+    assert!((crawl / weight - 1.0).abs() < 0.02, "crawling over the crest {crawl:.0} N, on the level {weight:.0} N");
+    // At speed the crest takes m v^2 |d2z/ds2| off (here all but the
+    // downforce) and the dip adds it.
+    let (over_the_crest, crest) = loads_at(&hilly, 1882.0, kmh);
+    assert!(crest < -0.005, "the crest's curvature {crest}");
+    assert!(over_the_crest < level - 0.9 * weight, "over the crest {over_the_crest:.0} N, on the level {level:.0} N (weight {weight:.0} N)");
+    let (in_the_dip, dip) = loads_at(&hilly, 1953.0, kmh);
+    let expected = weight * (kmh / 3.6f64).powi(2) / 9.81 * dip;
+    assert!(dip > 0.001 && ((in_the_dip - level) / expected - 1.0).abs() < 0.05, "in the dip {in_the_dip:.0} N, on the level {level:.0} N: {expected:.0} N more expected");
+}
+
+#[test]
+fn the_car_reports_its_speed_up_the_slope_as_torcs_does() {
+    // SCR's speedZ is the car's vertical speed: TORCS's car rising up a
+    // 10 % grade at 155 km/h reports about +16 km/h (e-track-2 at 1,850 m).
+    let track = Arc::new(g_track_1());
+    // The middle sub-segment of the XML segment (its spline is steepest there).
+    let seg = |name: &str| {
+        let subs: Vec<_> = track.segments.iter().filter(|s| &*s.name == name).collect();
+        subs[subs.len() / 2].clone()
+    };
+    let vertical = |seg: &sim::track::Segment| {
+        let mut s = Session::new(SessionConfig::new(track.clone()));
+        s.reset_rolling(0, seg.start_dist + seg.length / 2.0, 0.0, 100.0 / 3.6);
+        let sensors = s.step(&runtime::Action { gear: 3, ..runtime::Action::default() });
+        (sensors.speed_z as f64, sensors.speed_x as f64 * seg.slope_at(seg.length / 2.0).0.tan())
+    };
+    let (up, down) = (vertical(&seg("segment line6b")), vertical(&seg("segment line6c")));
+    assert!(up.1 > 4.0 && (up.0 - up.1).abs() < 0.2, "up the hill: {:.2} km/h, the grade asks {:.2}", up.0, up.1);
+    assert!(down.1 < -4.0 && (down.0 - down.1).abs() < 0.2, "down the hill: {:.2} km/h, the grade asks {:.2}", down.0, down.1);
+    let flat = Arc::new(Track::load("opgd-speedway").unwrap());
+    let mut s = Session::new(SessionConfig::new(flat));
+    s.reset_rolling(0, 100.0, 0.0, 100.0 / 3.6);
+    assert_eq!(s.step(&runtime::Action { gear: 3, ..runtime::Action::default() }).speed_z, 0.0);
+}

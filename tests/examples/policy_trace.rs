@@ -5,11 +5,15 @@
 //! cars' mean speed and `trackPos`, and how far the simulator's car is
 //! ahead when it enters the stretch (it grows where TORCS's is slower).
 //!
-//!     cargo run --release -p tests --example policy_trace -- MODEL [TRACK] [LAP]
+//!     cargo run --release -p tests --example policy_trace -- MODEL [TRACK] [LAP] [FROM TO]
 //!
-//! TRACK defaults to g-track-1; TORCS must be built (`make torcs`).
+//! TRACK defaults to g-track-1; TORCS must be built (`make torcs`). With
+//! FROM and TO (metres from the start line) it also prints every TORCS tick
+//! of that lap between them beside the simulator's tick nearest in
+//! distance: where a car that the stretches show leaving the track starts
+//! to part from the other.
 
-use runtime::{Driver, DriverConfig, Model};
+use runtime::{Action, Driver, DriverConfig, Model, Sensors};
 use tests::{cornering::lap_stretches, drive, torcs};
 
 fn main() {
@@ -17,14 +21,15 @@ fn main() {
     let path = args.first().expect("usage: policy_trace MODEL [TRACK]");
     let track = args.get(1).map_or("g-track-1", |s| s.as_str());
     let lap: u32 = args.get(2).map_or(Ok(2), |s| s.parse()).expect("a lap number");
+    let window: Option<(f32, f32)> = args.get(3).zip(args.get(4)).map(|(a, b)| (a.parse().expect("FROM in m"), b.parse().expect("TO in m")));
     assert!(torcs::available("policy_trace"), "build TORCS first: make torcs");
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let mut weights = vec![0.0; export::weights_needed(&bytes).expect("a model file")];
     let model = Model::load(&bytes, &mut weights).expect("a model file");
     let mut real_driver = Driver::new(Some(model), DriverConfig::default());
-    let real = drive::in_torcs(track, 2, 3771, |s| real_driver.tick(s));
+    let real = drive::in_torcs(track, lap.max(2), 3771, |s| real_driver.tick(s));
     let mut sim_driver = Driver::new(Some(model), DriverConfig::default());
-    let ours = drive::in_sim(track, 2, |s| sim_driver.tick(s));
+    let ours = drive::in_sim(track, lap.max(2), |s| sim_driver.tick(s));
     println!("laps: TORCS {:?}, simulator {:?}", drive::lap_times(&real), drive::lap_times(&ours));
     println!("{track}, 50 m stretches of lap {lap}: mean km/h, trackPos, lowest gear, TORCS | simulator");
     for (t, s) in lap_stretches(&real, lap, 50.0).iter().zip(&lap_stretches(&ours, lap, 50.0)) {
@@ -39,5 +44,42 @@ fn main() {
             s.min_gear,
             t.entered_s - s.entered_s
         );
+    }
+
+    if let Some((from, to)) = window {
+        print_ticks(&lap_ticks(&real, lap), &lap_ticks(&ours, lap), from, to);
+    }
+}
+
+/// The ticks of lap `lap` (1 = the first), as [`lap_stretches`] counts laps.
+fn lap_ticks(stream: &[(Sensors, Action)], lap: u32) -> Vec<(Sensors, Action)> {
+    let mut done = 0;
+    let mut last_lap_time = 0.0;
+    let mut out = Vec::new();
+    for (s, a) in stream.iter().skip_while(|(s, _)| s.dist_raced <= 0.0 || s.dist_from_start > s.dist_raced) {
+        if s.last_lap_time != last_lap_time {
+            done += 1;
+            last_lap_time = s.last_lap_time;
+        }
+        if done + 1 == lap {
+            out.push((*s, *a));
+        }
+    }
+    out
+}
+
+fn print_ticks(real: &[(Sensors, Action)], ours: &[(Sensors, Action)], from: f32, to: f32) {
+    println!("ticks of the lap at {from}-{to} m: m, km/h, lateral km/h, trackPos, angle, rpm, gear, steer, accel, brake, rear-front spin rad/s, z m, vertical km/h; TORCS | simulator (nearest in distance)");
+    let row = |(s, a): &(Sensors, Action)| {
+        let [fr, fl, rr, rl] = s.wheel_spin_vel;
+        format!(
+            "{:>7.1} {:>6.1} {:>+6.1} {:>+6.3} {:>+6.3} {:>5.0} g{} {:>+6.3} {:>5.2} {:>5.2} {:>+6.1} {:>6.2} {:>+5.1}",
+            s.dist_from_start, s.speed_x, s.speed_y, s.track_pos, s.angle, s.rpm, s.gear, a.steer, a.accel, a.brake, (rr + rl) - (fr + fl), s.z, s.speed_z
+        )
+    };
+    for tick in real.iter().filter(|(s, _)| (from..=to).contains(&s.dist_from_start)) {
+        let d = tick.0.dist_from_start;
+        let nearest = ours.iter().min_by(|x, y| (x.0.dist_from_start - d).abs().total_cmp(&(y.0.dist_from_start - d).abs()));
+        println!("{} | {}", row(tick), nearest.map_or(String::new(), row));
     }
 }

@@ -329,6 +329,7 @@ fn build(params: &Params) -> Result<Track, ParamsError> {
                     Side { width, surface: side_surfaces[i] }
                 }),
                 z: [z_start[0], z_start[1], z_end[0], z_end[1]],
+                z_curvature: [0.0; 2],
             };
             z_start = z_end;
             let end = s.world(sub_length, 0.0);

@@ -116,6 +116,11 @@ pub struct Segment {
     /// Road heights at its corners, m: start left, start right, end left,
     /// end right (track4.cpp's `vertex[..].z`; a flat track is all 0).
     pub z: [f64; 4],
+    /// The centre line's vertical curvature d²z/ds² in the segment's first
+    /// and second half, 1/m: negative over a crest, positive in a dip (the
+    /// grade taken as changing linearly from each sub-segment's middle to
+    /// the next one's; set by the ring, [`Track::new`]).
+    pub z_curvature: [f64; 2],
 }
 
 /// A point in track coordinates.
@@ -197,6 +202,25 @@ impl Segment {
         let (left, right) = (sl + f * (el - sl), sr + f * (er - sr));
         let grade = ((el + er) - (sl + sr)) / 2.0 / self.length;
         (grade.atan(), (left - right).atan2(self.width))
+    }
+
+    /// The centre line's rise per metre (tan of the grade).
+    fn rise(&self) -> f64 {
+        ((self.z[2] + self.z[3]) - (self.z[0] + self.z[1])) / 2.0 / self.length
+    }
+
+    /// The road's height gradient `along` metres in, world frame (dz/dx,
+    /// dz/dy): a car's vertical speed is its velocity dotted with it.
+    pub fn height_gradient_at(&self, along: f64) -> [f64; 2] {
+        let (grade, bank) = self.slope_at(along);
+        let h = self.heading_at(along);
+        let (rise, left_rise) = (grade.tan(), bank.tan());
+        [rise * h.cos() - left_rise * h.sin(), rise * h.sin() + left_rise * h.cos()]
+    }
+
+    /// [`Segment::z_curvature`] `along` metres in.
+    pub fn z_curvature_at(&self, along: f64) -> f64 {
+        self.z_curvature[usize::from(along > self.length / 2.0)]
     }
 
     fn left_normal(heading: f64) -> [f64; 2] {
@@ -307,6 +331,20 @@ impl Track {
             by_metre.push(seg as u32);
         }
         let (merged, merged_of) = merge_runs(&segments);
+        let mut segments = segments;
+        // Each half of a sub-segment curves by the change of the rise to
+        // its neighbour's over the distance between their middles.
+        let n = segments.len();
+        let curvature: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let (prev, this, next) = (&segments[(i + n - 1) % n], &segments[i], &segments[(i + 1) % n]);
+                let towards = |other: &Segment| (other.rise() - this.rise()) / ((other.length + this.length) / 2.0);
+                [-towards(prev), towards(next)]
+            })
+            .collect();
+        for (seg, k) in segments.iter_mut().zip(curvature) {
+            seg.z_curvature = k;
+        }
         Track { name, category, length, segments, grid, by_metre, merged, merged_of }
     }
 
