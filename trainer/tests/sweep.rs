@@ -101,21 +101,21 @@ fn asha_stops_poor_trials_early() {
     let all = trials(&out);
     assert_eq!(all.len(), 6);
     let short = |t: &&trainer::sweep::Trial| t.config.max_episode_ticks == 20;
+    // The step of a trial's last reported row.
+    let last_step = |t: &trainer::sweep::Trial| -> u64 {
+        let rows = std::fs::read_to_string(t.dir.join("metrics.csv")).unwrap();
+        rows.lines().last().unwrap().split(',').next().unwrap().parse().unwrap_or(0)
+    };
     // The first trial at a rung has nothing to be compared with, so the
-    // first short-episode trial may run on; the later ones meet a longer
-    // trial's length at a rung and are cut there. The first long trial
-    // leads the others to every rung, so it meets only short lengths and
-    // runs to the end.
-    let short_stopped = all.iter().filter(short).filter(|t| !t.finished).count();
-    assert!(short_stopped >= 2, "ASHA stopped {short_stopped} of the 3 short-episode trials");
+    // first short-episode trial may run on (and be cut at a later rung);
+    // the later ones meet a longer trial's length at the first rungs and
+    // are cut there. The first long trial leads the others to every rung,
+    // so it meets only short lengths and runs to the end.
+    let cut_early = all.iter().filter(short).filter(|t| !t.finished && last_step(t) <= steps / 4).count();
+    assert!(cut_early >= 2, "ASHA cut {cut_early} of the 3 short-episode trials within the first quarter of the run");
     assert!(all.iter().any(|t| !short(&t) && t.finished), "no long-episode trial ran to its policy.model");
     for t in all.iter().filter(|t| !t.finished) {
-        let rows = std::fs::read_to_string(t.dir.join("metrics.csv")).unwrap();
-        let last_step: u64 = rows.lines().last().unwrap().split(',').next().unwrap().parse().unwrap_or(0);
-        assert!(last_step >= 100, "{}: a stopped trial reached a rung (100 steps at the least) before it was stopped", t.dir.display());
-        if short(&t) {
-            assert!(last_step <= steps / 4, "{}: a short-episode trial is cut at an early rung, not after {last_step} steps", t.dir.display());
-        }
+        assert!(last_step(t) >= 100, "{}: a stopped trial reached a rung (100 steps at the least) before it was stopped", t.dir.display());
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(summary.contains("stopped early by the scheduler"), "{summary}");
