@@ -14,7 +14,10 @@
 //! to part from the other.
 
 use runtime::{Action, Driver, DriverConfig, Model, Sensors};
-use tests::{cornering::lap_stretches, drive, torcs};
+use tests::{
+    cornering::{lap_stretches, lap_ticks},
+    drive, torcs,
+};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -51,26 +54,9 @@ fn main() {
     }
 }
 
-/// The ticks of lap `lap` (1 = the first), as [`lap_stretches`] counts laps.
-fn lap_ticks(stream: &[(Sensors, Action)], lap: u32) -> Vec<(Sensors, Action)> {
-    let mut done = 0;
-    let mut last_lap_time = 0.0;
-    let mut out = Vec::new();
-    for (s, a) in stream.iter().skip_while(|(s, _)| s.dist_raced <= 0.0 || s.dist_from_start > s.dist_raced) {
-        if s.last_lap_time != last_lap_time {
-            done += 1;
-            last_lap_time = s.last_lap_time;
-        }
-        if done + 1 == lap {
-            out.push((*s, *a));
-        }
-    }
-    out
-}
-
-fn print_ticks(real: &[(Sensors, Action)], ours: &[(Sensors, Action)], from: f32, to: f32) {
+fn print_ticks(real: &[&(Sensors, Action)], ours: &[&(Sensors, Action)], from: f32, to: f32) {
     println!("ticks of the lap at {from}-{to} m: m, km/h, lateral km/h, trackPos, angle, rpm, gear, steer, accel, brake, rear-front spin rad/s, z m, vertical km/h; TORCS | simulator (nearest in distance)");
-    let row = |(s, a): &(Sensors, Action)| {
+    let row = |(s, a): &&(Sensors, Action)| {
         let [fr, fl, rr, rl] = s.wheel_spin_vel;
         format!(
             "{:>7.1} {:>6.1} {:>+6.1} {:>+6.3} {:>+6.3} {:>5.0} g{} {:>+6.3} {:>5.2} {:>5.2} {:>+6.1} {:>6.2} {:>+5.1}",

@@ -63,23 +63,29 @@ pub fn stretches(stream: &[(Sensors, Action)], length_m: f32) -> Vec<Stretch> {
     lap_stretches(stream, 1, length_m)
 }
 
-/// Lap `lap` (1 = the first from the start line) of a stream cut into
-/// `length_m` stretches by `distFromStart`.
-pub fn lap_stretches(stream: &[(Sensors, Action)], lap: u32, length_m: f32) -> Vec<Stretch> {
+/// The ticks of lap `lap` (1 = the first from the start line; the grid's
+/// run-up before the line is left out), counted by each change of
+/// `lastLapTime`.
+pub fn lap_ticks(stream: &[(Sensors, Action)], lap: u32) -> Vec<&(Sensors, Action)> {
     let mut done = 0;
     let mut last_lap_time = 0.0;
-    let lap: Vec<&Sensors> = stream
+    stream
         .iter()
-        .map(|(s, _)| s)
-        .skip_while(|s| s.dist_raced <= 0.0 || s.dist_from_start > s.dist_raced)
-        .filter(|s| {
+        .skip_while(|(s, _)| s.dist_raced <= 0.0 || s.dist_from_start > s.dist_raced)
+        .filter(|(s, _)| {
             if s.last_lap_time != last_lap_time {
                 done += 1;
                 last_lap_time = s.last_lap_time;
             }
             done + 1 == lap
         })
-        .collect();
+        .collect()
+}
+
+/// Lap `lap` (1 = the first from the start line) of a stream cut into
+/// `length_m` stretches by `distFromStart`.
+pub fn lap_stretches(stream: &[(Sensors, Action)], lap: u32, length_m: f32) -> Vec<Stretch> {
+    let lap = lap_ticks(stream, lap).into_iter().map(|(s, _)| s);
     let mut out: Vec<(Stretch, u32)> = Vec::new();
     for s in lap {
         let k = (s.dist_from_start / length_m) as usize;
