@@ -318,7 +318,7 @@ fn merge_runs(segments: &[Segment]) -> (Vec<Segment>, Vec<u32>) {
 
 impl Track {
     /// Builds the ring's lookup tables; `segments` must be laid end to end.
-    pub(crate) fn new(name: String, category: String, segments: Vec<Segment>, grid: Grid) -> Track {
+    pub(crate) fn new(name: String, category: String, mut segments: Vec<Segment>, grid: Grid) -> Track {
         let length: f64 = segments.iter().map(|s| s.length).sum();
         let metres = length.ceil() as usize + 1;
         let mut by_metre = Vec::with_capacity(metres);
@@ -330,8 +330,6 @@ impl Track {
             }
             by_metre.push(seg as u32);
         }
-        let (merged, merged_of) = merge_runs(&segments);
-        let mut segments = segments;
         // Each half of a sub-segment curves by the change of the rise to
         // its neighbour's over the distance between their middles.
         let n = segments.len();
@@ -345,6 +343,7 @@ impl Track {
         for (seg, k) in segments.iter_mut().zip(curvature) {
             seg.z_curvature = k;
         }
+        let (merged, merged_of) = merge_runs(&segments);
         Track { name, category, length, segments, grid, by_metre, merged, merged_of }
     }
 
