@@ -40,7 +40,7 @@ target/debug/sim serve --track "$TRACK" --laps 2 --port "$PORT" >"$log/race.txt"
 sim_pid=$!
 trap 'kill $sim_pid 2>/dev/null || true' EXIT
 echo "== bot --model $RUN/best.model vs sim serve --track $TRACK --laps 2 on port $PORT"
-target/debug/bot --server "127.0.0.1:$PORT" --model "$RUN/best.model" --connect-timeout-s 20 --json > "$log/bot.json"
+target/debug/bot --server "127.0.0.1:$PORT" --track "$TRACK" --model "$RUN/best.model" --connect-timeout-s 20 --json > "$log/bot.json"
 wait "$sim_pid"
 trap - EXIT
 # The acceptance: 2 laps, never off the track (|trackPos| <= 1 every tick).

@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig, ClientError, Summary};
 use clap::{Parser, ValueEnum};
 use export::Refinement;
-use runtime::{policy::Backend, scr::Init, Driver, DriverConfig, Model};
+use runtime::{obs::TrackProfile, policy::Backend, scr::Init, Driver, DriverConfig, Model};
 
 /// The SCR client's standard rangefinder fan, degrees.
 const SCR_CLIENT_ANGLES: [f32; 19] =
@@ -28,6 +28,10 @@ struct Args {
     /// Model file from `trainer` (postcard + CRC); none: built-in controller.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// The race's track (a torcs-data name or a track XML): models of
+    /// ObsSpec v2 read the road's curvature ahead from it, and need it.
+    #[arg(long)]
+    track: Option<String>,
     /// Client id sent in the init message (the SCR server wants `SCR...`).
     #[arg(long, default_value = "SCR")]
     id: String,
@@ -159,7 +163,18 @@ fn run() -> Result<()> {
     };
     let traffic = runtime::traffic::TrafficConfig { enabled: !args.no_traffic_guard, ..Default::default() };
     let driving = DriverConfig { angles, traffic, brake_floor: args.brake_floor, ..DriverConfig::default() };
+    let spec = model.as_ref().map(Model::obs_spec);
+    let curvature = match &args.track {
+        Some(name) => sim::Track::load(name).with_context(|| format!("cannot load --track {name}"))?.curvature_profile(),
+        None if spec.is_some_and(|s| s.needs_track()) => {
+            bail!("the model observes the road ahead (ObsSpec v2): name the race's track with --track")
+        }
+        None => Vec::new(),
+    };
     let mut driver = Driver::new(model, driving);
+    if let Some(profile) = TrackProfile::new(&curvature) {
+        driver = driver.with_track(profile);
+    }
 
     let seconds = |s: f64| Duration::from_secs_f64(s.max(0.001));
     let config = ClientConfig {

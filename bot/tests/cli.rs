@@ -48,6 +48,23 @@ fn bad_model_files_are_named_and_explained() {
 }
 
 #[test]
+fn a_model_that_reads_the_road_ahead_needs_the_track() {
+    use export::{Activation, Header, ModelFile, Network, Role};
+    let dir = std::env::temp_dir().join(format!("bot-cli-v2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("v2.model");
+    let policy = Network::random(Role::Policy, &[39, 8, 3], Activation::Relu, Activation::SteerPedals, 1);
+    let header = Header { obs_spec_version: 2, ..Header::default() };
+    std::fs::write(&path, export::encode(&ModelFile { header, networks: vec![policy] }).unwrap()).unwrap();
+    let out = bot().arg("--model").arg(&path).output().unwrap();
+    assert!(!out.status.success());
+    assert!(stderr_of(&out).contains("ObsSpec v2") && stderr_of(&out).contains("--track"), "{}", stderr_of(&out));
+    let out = bot().arg("--model").arg(&path).args(["--track", "no-such-track"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(stderr_of(&out).contains("cannot load --track no-such-track"), "{}", stderr_of(&out));
+}
+
+#[test]
 fn wrong_angle_count() {
     let out = bot().args(["--angles", "-45,0,45"]).output().unwrap();
     assert!(!out.status.success());

@@ -3,7 +3,7 @@
 //! the input (fixes length and CRC) to reach the field decoder.
 #![no_main]
 use libfuzzer_sys::fuzz_target;
-use runtime::{obs::OBS_DIM, policy::Scratch, Model};
+use runtime::{obs::OBS_DIM_MAX, policy::Scratch, Model};
 
 fn try_drive(bytes: &[u8]) {
     let Ok(needed) = export::weights_needed(bytes) else { return };
@@ -13,7 +13,7 @@ fn try_drive(bytes: &[u8]) {
     }
     let mut weights = vec![0.0f32; needed];
     if let Ok(model) = Model::load(bytes, &mut weights) {
-        let a = model.act(&[0.1; OBS_DIM], &mut Scratch::default());
+        let a = model.act(&[0.1; OBS_DIM_MAX][..model.obs_spec().dim()], &mut Scratch::default());
         assert!((-1.0..=1.0).contains(&a[0]), "actions are clipped");
     }
 }

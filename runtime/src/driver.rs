@@ -10,7 +10,7 @@ pub use export::Gearbox;
 
 use crate::{
     model::Model,
-    obs::{self, ACTION_DIM},
+    obs::{self, TrackProfile, ACTION_DIM},
     policy::Scratch,
     scr::{Action, Sensors, DEFAULT_ANGLES},
     traffic::{Traffic, TrafficConfig},
@@ -116,6 +116,8 @@ pub struct Driver<'m> {
     recovery_ticks: u32,
     traffic: Traffic,
     last_source: Source,
+    /// The lap's curvature, for a model whose ObsSpec reads it.
+    track: Option<TrackProfile<'m>>,
 }
 
 impl<'m> Driver<'m> {
@@ -137,7 +139,20 @@ impl<'m> Driver<'m> {
             recovery_ticks: 0,
             traffic: Traffic::default(),
             last_source: Source::BuiltIn,
+            track: None,
         }
+    }
+
+    /// Gives the driver the track's curvature, which ObsSpec v2 models
+    /// read ahead of the car (without it they see a straight road).
+    pub fn with_track(mut self, track: TrackProfile<'m>) -> Self {
+        self.track = Some(track);
+        self
+    }
+
+    /// The track's curvature, if given.
+    pub fn track(&self) -> Option<&TrackProfile<'m>> {
+        self.track.as_ref()
     }
 
     /// Forgets per-race state (after `***restart***`).
@@ -179,7 +194,9 @@ impl<'m> Driver<'m> {
         }
         let (pedals, source) = match &self.model {
             Some(model) => {
-                let [steer, accel, brake] = model.act(&obs::encode(s), &mut self.scratch);
+                let spec = model.obs_spec();
+                let observation = spec.encode(s, self.track.as_ref());
+                let [steer, accel, brake] = model.act(&observation[..spec.dim()], &mut self.scratch);
                 if [steer, accel, brake].iter().all(|v| v.is_finite()) {
                     let brake = if brake < self.config.brake_floor { 0.0 } else { brake };
                     ([steer, accel, brake], Source::Policy)

@@ -4,12 +4,14 @@
 use export::{Header, LoadError, Refinement, Role};
 
 use crate::{
-    obs::{clip_action, ACTION_DIM, OBS_DIM, OBS_SPEC_VERSION},
+    obs::{clip_action, ObsSpec, ACTION_DIM, OBS_DIM, OBS_DIM_MAX},
     policy::{Backend, Mlp, Scratch},
 };
 
-/// Width of the input of f^Q and f^grad: state then action.
+/// Width of the input of f^Q and f^grad under ObsSpec v1: state then action.
 pub const STATE_ACTION_DIM: usize = OBS_DIM + ACTION_DIM;
+/// The widest input of f^Q and f^grad of any spec.
+pub const STATE_ACTION_DIM_MAX: usize = OBS_DIM_MAX + ACTION_DIM;
 
 /// Why a model file cannot drive.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,10 +19,12 @@ pub const STATE_ACTION_DIM: usize = OBS_DIM + ACTION_DIM;
 pub enum ModelError {
     /// The file itself is bad.
     Load(LoadError),
-    /// The file was written for another observation encoding.
+    /// The file was written for an observation encoding this runtime
+    /// does not have.
     ObsSpec(u16),
-    /// A network's input or output width does not fit its role
-    /// (policy 29 -> 3, q 32 -> 1, grad 32 -> 3).
+    /// A network's input or output width does not fit its role and the
+    /// file's ObsSpec (v1: policy 29 -> 3, q 32 -> 1, grad 32 -> 3; v2: 39,
+    /// 42, 42).
     Shape(Role),
 }
 
@@ -35,7 +39,7 @@ impl core::fmt::Display for ModelError {
         match self {
             ModelError::Load(e) => e.fmt(f),
             ModelError::ObsSpec(v) => {
-                write!(f, "model expects ObsSpec v{v}, this runtime encodes v{OBS_SPEC_VERSION}")
+                write!(f, "model expects ObsSpec v{v}, this runtime encodes v1 and v2 only")
             }
             ModelError::Shape(role) => write!(f, "network `{}` has the wrong input or output width", role.name()),
         }
@@ -54,16 +58,17 @@ pub struct Model<'a> {
     grad: Option<Mlp<'a>>,
     refinement: Refinement,
     backend: Backend,
+    obs_spec: ObsSpec,
 }
 
 impl<'a> Model<'a> {
     /// Loads `bytes` into `weights` (see `export::weights_needed` for its
-    /// size) and checks the networks fit ObsSpec v1.
+    /// size) and checks the networks fit the file's ObsSpec.
     pub fn load(bytes: &'a [u8], weights: &'a mut [f32]) -> Result<Model<'a>, ModelError> {
         let loaded = export::load_with(bytes, weights, crate::policy::LAYOUT)?;
-        if loaded.header.obs_spec_version != OBS_SPEC_VERSION {
-            return Err(ModelError::ObsSpec(loaded.header.obs_spec_version));
-        }
+        let obs_spec =
+            ObsSpec::from_version(loaded.header.obs_spec_version).ok_or(ModelError::ObsSpec(loaded.header.obs_spec_version))?;
+        let obs_dim = obs_spec.dim();
         let weights: &'a [f32] = weights;
         let net = |role: Role, inputs: usize, outputs: usize| -> Result<Option<Mlp<'a>>, ModelError> {
             let Some(n) = loaded.network(role) else { return Ok(None) };
@@ -73,14 +78,15 @@ impl<'a> Model<'a> {
             }
             Ok(Some(mlp))
         };
-        let policy = net(Role::Policy, OBS_DIM, ACTION_DIM)?.ok_or(ModelError::Load(LoadError::MissingPolicy))?;
+        let policy = net(Role::Policy, obs_dim, ACTION_DIM)?.ok_or(ModelError::Load(LoadError::MissingPolicy))?;
         Ok(Model {
             header: loaded.header,
             policy,
-            q: net(Role::Q, STATE_ACTION_DIM, 1)?,
-            grad: net(Role::Grad, STATE_ACTION_DIM, ACTION_DIM)?,
+            q: net(Role::Q, obs_dim + ACTION_DIM, 1)?,
+            grad: net(Role::Grad, obs_dim + ACTION_DIM, ACTION_DIM)?,
             refinement: loaded.header.refinement,
             backend: Backend::DEFAULT,
+            obs_spec,
         })
     }
 
@@ -105,6 +111,11 @@ impl<'a> Model<'a> {
         }
     }
 
+    /// The observation encoding the networks read.
+    pub fn obs_spec(&self) -> ObsSpec {
+        self.obs_spec
+    }
+
     /// The policy network.
     pub fn policy(&self) -> &Mlp<'a> {
         &self.policy
@@ -120,10 +131,13 @@ impl<'a> Model<'a> {
         self.grad.as_ref()
     }
 
-    /// The policy's action `pi(s)`, clipped to the action bounds.
-    pub fn policy_action(&self, obs: &[f32; OBS_DIM], scratch: &mut Scratch) -> [f32; ACTION_DIM] {
+    /// The policy's action `pi(s)`, clipped to the action bounds. `obs`
+    /// holds [`Model::obs_spec`]'s width (a wrong width acts 0: no steer,
+    /// no pedal).
+    pub fn policy_action(&self, obs: &[f32], scratch: &mut Scratch) -> [f32; ACTION_DIM] {
         let mut a = [0.0; ACTION_DIM];
-        // Widths were checked at load, so the forward cannot fail.
+        // The networks' widths were checked at load; only a wrong `obs`
+        // width fails, and leaves `a` at 0.
         let _ = self.policy.forward_with(self.backend, obs, &mut a, scratch);
         clip_action(a)
     }
@@ -132,17 +146,22 @@ impl<'a> Model<'a> {
     /// `a <- clip(a + alpha * f_grad(s, a))`; with f^Q present a step is kept
     /// only if `f_Q(s, a_new) >= f_Q(s, a)`. The work is the same every tick
     /// (K is fixed), so the tick's latency does not depend on the state.
-    pub fn act(&self, obs: &[f32; OBS_DIM], scratch: &mut Scratch) -> [f32; ACTION_DIM] {
+    pub fn act(&self, obs: &[f32], scratch: &mut Scratch) -> [f32; ACTION_DIM] {
         let mut a = self.policy_action(obs, scratch);
         let Some(grad) = &self.grad else { return a };
         let Refinement { steps, alpha } = self.refinement;
-        let mut input = [0.0; STATE_ACTION_DIM];
-        input[..OBS_DIM].copy_from_slice(obs);
+        let n = self.obs_spec.dim();
+        if obs.len() != n {
+            return a;
+        }
+        let mut buffer = [0.0; STATE_ACTION_DIM_MAX];
+        let input = &mut buffer[..n + ACTION_DIM];
+        input[..n].copy_from_slice(obs);
         let mut q_current = None;
         for _ in 0..steps {
-            input[OBS_DIM..].copy_from_slice(&a);
+            input[n..].copy_from_slice(&a);
             let mut g = [0.0; ACTION_DIM];
-            let _ = grad.forward_with(self.backend, &input, &mut g, scratch);
+            let _ = grad.forward_with(self.backend, input, &mut g, scratch);
             let mut step = a;
             for i in 0..ACTION_DIM {
                 step[i] += alpha * g[i];
@@ -153,10 +172,10 @@ impl<'a> Model<'a> {
                 Some(q) => {
                     let q_here = match q_current {
                         Some(v) => v,
-                        None => self.q_value(q, &input, scratch),
+                        None => self.q_value(q, input, scratch),
                     };
-                    input[OBS_DIM..].copy_from_slice(&step);
-                    let q_step = self.q_value(q, &input, scratch);
+                    input[n..].copy_from_slice(&step);
+                    let q_step = self.q_value(q, input, scratch);
                     // `>=` so a flat critic does not freeze the step; NaN never wins.
                     if q_step >= q_here {
                         a = step;
@@ -170,7 +189,7 @@ impl<'a> Model<'a> {
         a
     }
 
-    fn q_value(&self, q: &Mlp<'_>, input: &[f32; STATE_ACTION_DIM], scratch: &mut Scratch) -> f32 {
+    fn q_value(&self, q: &Mlp<'_>, input: &[f32], scratch: &mut Scratch) -> f32 {
         let mut v = [0.0];
         let _ = q.forward_with(self.backend, input, &mut v, scratch);
         v[0]

@@ -1,5 +1,7 @@
-//! ObsSpec v1: the 29 floats the policy sees, and the action space it
-//! answers in. The scales follow DDPG-Keras-Torcs so results compare with it.
+//! The observation the policy sees, and the action space it answers in.
+//! The scales follow DDPG-Keras-Torcs so results compare with it.
+//!
+//! ObsSpec v1, 29 floats:
 //!
 //! | index | value | scale |
 //! |---|---|---|
@@ -10,15 +12,34 @@
 //! | 24..28 | wheelSpinVel\[0..4\] (rad/s) | / 100 |
 //! | 28 | rpm | / 10000 |
 //!
+//! ObsSpec v2, 39 floats: v1's 29, then the road's curvature ahead: the
+//! centre line's mean curvature (1/m, + left) over [`CURVATURE_WINDOWS`]
+//! windows of [`CURVATURE_WINDOW_M`] m from `distFromStart` on, times
+//! [`CURVATURE_SCALE`] and held to +-[`CURVATURE_CLIP`] (a 350 m sweeper
+//! reads 0.14, a 25 m hairpin 2). The rangefinders end at 200 m and read
+//! a fast sweeper and a corner alike; a car at 80 m/s needs about 190 m
+//! to brake for a hairpin. SCR sends no curvature: the client reads it
+//! from the track's file ([`TrackProfile`]), as TORCS's own robots do.
+//!
 //! A non-finite sensor value encodes as 0, so a NaN from a broken server
 //! can never reach the network.
 
 use crate::scr::Sensors;
 
-/// The observation encoding this module implements (stored in model files).
-pub const OBS_SPEC_VERSION: u16 = 1;
-/// Observation width.
+/// The newest observation encoding this module implements.
+pub const OBS_SPEC_VERSION: u16 = 2;
+/// ObsSpec v1's width (the first [`OBS_DIM`] floats of every spec).
 pub const OBS_DIM: usize = 29;
+/// The widest observation of any spec.
+pub const OBS_DIM_MAX: usize = OBS_DIM + CURVATURE_WINDOWS;
+/// ObsSpec v2: how many windows of curvature ahead.
+pub const CURVATURE_WINDOWS: usize = 10;
+/// ObsSpec v2: each window's length, m (10 of them: 300 m ahead).
+pub const CURVATURE_WINDOW_M: usize = 30;
+/// ObsSpec v2: curvature (1/m) times this is the input.
+pub const CURVATURE_SCALE: f32 = 50.0;
+/// ObsSpec v2: the input's bound (a 25 m radius and tighter read the same).
+pub const CURVATURE_CLIP: f32 = 2.0;
 /// Action width: steer, accel, brake.
 pub const ACTION_DIM: usize = 3;
 /// Lower action bounds: steer -1, accel 0, brake 0.
@@ -26,7 +47,103 @@ pub const ACTION_LOW: [f32; ACTION_DIM] = [-1.0, 0.0, 0.0];
 /// Upper action bounds: steer 1, accel 1, brake 1.
 pub const ACTION_HIGH: [f32; ACTION_DIM] = [1.0, 1.0, 1.0];
 
-/// Encodes one tick's sensors.
+/// An observation encoding, as a model file names it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ObsSpec {
+    /// The SCR sensors (29 floats).
+    #[default]
+    V1,
+    /// The SCR sensors and the curvature ahead (39 floats).
+    V2,
+}
+
+impl ObsSpec {
+    /// The spec a file's `obs_spec_version` names, if this runtime has it.
+    pub fn from_version(version: u16) -> Option<ObsSpec> {
+        match version {
+            1 => Some(ObsSpec::V1),
+            2 => Some(ObsSpec::V2),
+            _ => None,
+        }
+    }
+
+    /// Its number in model files.
+    pub const fn version(self) -> u16 {
+        match self {
+            ObsSpec::V1 => 1,
+            ObsSpec::V2 => 2,
+        }
+    }
+
+    /// How many floats it has.
+    pub const fn dim(self) -> usize {
+        match self {
+            ObsSpec::V1 => OBS_DIM,
+            ObsSpec::V2 => OBS_DIM + CURVATURE_WINDOWS,
+        }
+    }
+
+    /// Whether it needs the track's [`TrackProfile`].
+    pub fn needs_track(self) -> bool {
+        self == ObsSpec::V2
+    }
+
+    /// Encodes one tick's sensors; the first [`ObsSpec::dim`] floats are
+    /// the observation. Without a track, v2's curvature reads 0 (a
+    /// straight road): the caller is to refuse that before the race.
+    pub fn encode(self, s: &Sensors, track: Option<&TrackProfile<'_>>) -> [f32; OBS_DIM_MAX] {
+        let mut o = [0.0; OBS_DIM_MAX];
+        o[..OBS_DIM].copy_from_slice(&encode(s));
+        if let (ObsSpec::V2, Some(track)) = (self, track) {
+            o[OBS_DIM..].copy_from_slice(&track.curvature_ahead(s.dist_from_start));
+        }
+        o
+    }
+}
+
+/// A lap's centre-line curvature, one value per metre from the start line
+/// (1/m, + left): what ObsSpec v2 reads ahead of the car.
+#[derive(Clone, Copy, Debug)]
+pub struct TrackProfile<'a> {
+    curvature: &'a [f32],
+}
+
+impl<'a> TrackProfile<'a> {
+    /// A profile over `curvature` (a value per metre of the lap); `None`
+    /// when it is empty or holds a non-finite value.
+    pub fn new(curvature: &'a [f32]) -> Option<TrackProfile<'a>> {
+        if curvature.is_empty() || curvature.iter().any(|k| !k.is_finite()) {
+            return None;
+        }
+        Some(TrackProfile { curvature })
+    }
+
+    /// The lap's length in whole metres.
+    pub fn metres(&self) -> usize {
+        self.curvature.len()
+    }
+
+    /// ObsSpec v2's curvature inputs at `dist_from_start` (m): each
+    /// window's mean, scaled and clipped; the lap wraps. A non-finite or
+    /// negative distance reads from the start line.
+    pub fn curvature_ahead(&self, dist_from_start: f32) -> [f32; CURVATURE_WINDOWS] {
+        let n = self.curvature.len();
+        // `as` saturates and sends NaN to 0: never out of range.
+        let start = (dist_from_start.max(0.0) as usize) % n;
+        let mut out = [0.0; CURVATURE_WINDOWS];
+        for (w, dst) in out.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            for k in 0..CURVATURE_WINDOW_M {
+                sum += self.curvature[(start + w * CURVATURE_WINDOW_M + k) % n];
+            }
+            let mean = sum / CURVATURE_WINDOW_M as f32;
+            *dst = (mean * CURVATURE_SCALE).clamp(-CURVATURE_CLIP, CURVATURE_CLIP);
+        }
+        out
+    }
+}
+
+/// Encodes one tick's sensors as ObsSpec v1.
 pub fn encode(s: &Sensors) -> [f32; OBS_DIM] {
     let mut o = [0.0; OBS_DIM];
     o[0] = s.angle / core::f32::consts::PI;
@@ -92,6 +209,52 @@ mod tests {
         let o = encode(&s);
         assert!(o.iter().all(|v| v.is_finite()));
         assert_eq!((o[0], o[21], o[4]), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn curvature_ahead_averages_windows_and_wraps_the_lap() {
+        // A 400 m lap: straight to 100 m, a 50 m left radius to 160 m,
+        // then a 25 m right one.
+        let mut k = [0.0f32; 400];
+        k[100..160].fill(1.0 / 50.0);
+        k[160..].fill(-1.0 / 25.0);
+        let track = TrackProfile::new(&k).unwrap();
+        let a = track.curvature_ahead(70.0);
+        assert_eq!(a[0], 0.0);
+        assert!((a[1] - 1.0).abs() < 1e-5 && (a[2] - 1.0).abs() < 1e-5, "{a:?}");
+        assert_eq!(a[3], -2.0);
+        // 390 m: the last 10 m of the lap, then the start's straight.
+        let b = track.curvature_ahead(390.0);
+        assert!((b[0] - (-2.0 / 3.0)).abs() < 1e-5, "{b:?}");
+        assert_eq!(b[1], 0.0);
+        assert_eq!(track.curvature_ahead(f32::NAN), track.curvature_ahead(0.0));
+        assert_eq!(track.curvature_ahead(-5.0), track.curvature_ahead(0.0));
+        assert_eq!(track.curvature_ahead(1e30), track.curvature_ahead(1e30));
+    }
+
+    #[test]
+    fn a_profile_refuses_empty_or_non_finite_curvature() {
+        assert!(TrackProfile::new(&[]).is_none());
+        assert!(TrackProfile::new(&[0.0, f32::NAN]).is_none());
+    }
+
+    #[test]
+    fn v2_is_v1_then_the_curvature_ahead() {
+        let mut s = Sensors::IDLE;
+        s.speed_x = 150.0;
+        s.dist_from_start = 100.0;
+        let k = [1.0f32 / 100.0; 500];
+        let track = TrackProfile::new(&k).unwrap();
+        let v2 = ObsSpec::V2.encode(&s, Some(&track));
+        assert_eq!(&v2[..OBS_DIM], &encode(&s));
+        assert!(v2[OBS_DIM..].iter().all(|&x| (x - 0.5).abs() < 1e-5));
+        let v1 = ObsSpec::V1.encode(&s, Some(&track));
+        assert!(v1[OBS_DIM..].iter().all(|&x| x == 0.0));
+        assert_eq!(ObsSpec::V2.dim(), OBS_DIM_MAX);
+        for spec in [ObsSpec::V1, ObsSpec::V2] {
+            assert_eq!(ObsSpec::from_version(spec.version()), Some(spec));
+        }
+        assert_eq!(ObsSpec::from_version(3), None);
     }
 
     #[test]

@@ -5,7 +5,8 @@
 //! criterion measures the means; a second pass times 20,000 single calls
 //! per case and prints median and p99, the numbers a deadline cares about,
 //! and the same for a policy whose hidden layer is never zero (the worst
-//! case of the backend that skips zero inputs), and the tick with a car in
+//! case of the backend that skips zero inputs), the tick of an ObsSpec v2
+//! policy (39 inputs: the curvature ahead), and the tick with a car in
 //! every opponents sector, the traffic guard on against off (its worst
 //! case).
 
@@ -14,7 +15,7 @@ use std::{hint::black_box, time::Instant};
 use criterion::{criterion_group, Criterion};
 use export::{Activation, Header, ModelFile, Network, Role};
 use runtime::{
-    obs::{self, OBS_DIM},
+    obs::{self, ObsSpec, TrackProfile, OBS_DIM},
     policy::{Backend, Scratch},
     scr, Driver, DriverConfig, Model,
 };
@@ -128,6 +129,20 @@ fn report() {
         let (m, p) = forward_percentiles(&model.with_backend(backend), &obs, n);
         println!("{:<34} {:>10.2} {:>10.2}", format!("no-zero forward/{backend:?}"), m, p);
     }
+    // ObsSpec v2: the same policy widened to the curvature ahead, with
+    // g-track-1's profile (10 windows of 30 m summed every tick).
+    let wide = Network::random(Role::Policy, &[39, 300, 600, 3], Activation::Relu, Activation::SteerPedals, 7);
+    let header = Header { obs_spec_version: ObsSpec::V2.version(), ..Header::default() };
+    let bytes = export::encode(&ModelFile { header, networks: vec![wide] }).unwrap();
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let curvature = sim::Track::load("g-track-1").unwrap().curvature_profile();
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    let mut driver = Driver::new(Some(model), DriverConfig::default()).with_track(TrackProfile::new(&curvature).unwrap());
+    let mut out = [0u8; 256];
+    let (m, p) = percentiles(n, |i| {
+        black_box(full_tick(&mut driver, black_box(&f.datagrams[i % f.datagrams.len()]), &mut out));
+    });
+    println!("{:<34} {:>10.2} {:>10.2}", "tick/ObsSpec v2 (ActiveColumns)", m, p);
     // The traffic guard's worst case: a car in each of the 36 sectors.
     let crowded: Vec<Vec<u8>> = f
         .datagrams

@@ -13,7 +13,7 @@
 //! distance: where a car that the stretches show leaving the track starts
 //! to part from the other.
 
-use runtime::{Action, Driver, DriverConfig, Model, Sensors};
+use runtime::{obs::TrackProfile, Action, Driver, DriverConfig, Model, Sensors};
 use tests::{
     cornering::{lap_stretches, lap_ticks},
     drive, torcs,
@@ -29,9 +29,12 @@ fn main() {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let mut weights = vec![0.0; export::weights_needed(&bytes).expect("a model file")];
     let model = Model::load(&bytes, &mut weights).expect("a model file");
-    let mut real_driver = Driver::new(Some(model), DriverConfig::default());
+    // A model that reads the road ahead reads it from the track's file.
+    let curvature = sim::Track::load(track).expect("the track").curvature_profile();
+    let profile = TrackProfile::new(&curvature).expect("a curvature profile");
+    let mut real_driver = Driver::new(Some(model), DriverConfig::default()).with_track(profile);
     let real = drive::in_torcs(track, lap.max(2), 3771, |s| real_driver.tick(s));
-    let mut sim_driver = Driver::new(Some(model), DriverConfig::default());
+    let mut sim_driver = Driver::new(Some(model), DriverConfig::default()).with_track(profile);
     let ours = drive::in_sim(track, lap.max(2), |s| sim_driver.tick(s));
     println!("laps: TORCS {:?}, simulator {:?}", drive::lap_times(&real), drive::lap_times(&ours));
     println!("{track}, 50 m stretches of lap {lap}: mean km/h, trackPos, lowest gear, TORCS | simulator");

@@ -1,7 +1,12 @@
 //! Loading a model into the runtime and the paper's action refinement.
 
 use export::{Activation, Header, Layer, LayerShape, ModelFile, Network, Refinement, Role};
-use runtime::{model::STATE_ACTION_DIM, obs::OBS_DIM, policy::Scratch, Model, ModelError};
+use runtime::{
+    model::STATE_ACTION_DIM,
+    obs::{ObsSpec, OBS_DIM},
+    policy::Scratch,
+    Model, ModelError,
+};
 
 fn affine(role: Role, inputs: u32, weights: Vec<f32>, bias: Vec<f32>) -> Network {
     let outputs = bias.len() as u32;
@@ -79,10 +84,32 @@ fn wrong_shapes_for_a_role() {
 
 #[test]
 fn other_obs_spec_is_refused() {
-    let header = Header { obs_spec_version: 2, ..Header::default() };
+    let header = Header { obs_spec_version: 3, ..Header::default() };
     let file = export::encode(&ModelFile { header, networks: vec![constant_policy()] }).unwrap();
     let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
-    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::ObsSpec(2));
+    let err = Model::load(&file, &mut buf).unwrap_err();
+    assert_eq!(err, ModelError::ObsSpec(3));
+    assert!(err.to_string().contains("ObsSpec v3"), "{err}");
+}
+
+#[test]
+fn a_file_whose_networks_do_not_fit_its_obs_spec_is_refused() {
+    // v1's 29-wide policy in a v2 file, and a v2 policy in a v1 file.
+    let v2 = Header { obs_spec_version: 2, ..Header::default() };
+    let file = export::encode(&ModelFile { header: v2, networks: vec![constant_policy()] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
+    let wide = affine(Role::Policy, ObsSpec::V2.dim() as u32, vec![0.0; ObsSpec::V2.dim() * 3], vec![0.5, 0.5, 0.5]);
+    let file = export::encode(&ModelFile { header: Header::default(), networks: vec![wide.clone()] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
+    let file = export::encode(&ModelFile { header: v2, networks: vec![wide] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    let model = Model::load(&file, &mut buf).unwrap();
+    assert_eq!(model.obs_spec(), ObsSpec::V2);
+    assert_eq!(model.act(&[0.3; ObsSpec::V2.dim()], &mut Scratch::default()), [0.5, 0.5, 0.5]);
+    // An observation of the wrong width acts nothing rather than misread.
+    assert_eq!(model.act(&[0.3; OBS_DIM], &mut Scratch::default()), [0.0, 0.0, 0.0]);
 }
 
 #[test]

@@ -16,6 +16,7 @@ use tch::{Device, Kind, Tensor};
 use trainer::{
     agent::{Agent, AgentConfig},
     ddpg::Ddpg,
+    env::Obs,
     nets::Mlp,
     opgd::Opgd,
     replay::Replay,
@@ -23,11 +24,11 @@ use trainer::{
 };
 
 fn filled_replay() -> Replay {
-    let mut replay = Replay::new(20_000);
+    let mut replay = Replay::new(20_000, OBS_DIM);
     let mut rng = Rng::new(1);
     for _ in 0..20_000 {
-        let o: [f32; OBS_DIM] = std::array::from_fn(|_| rng.next_f64() as f32);
-        let n: [f32; OBS_DIM] = std::array::from_fn(|_| rng.next_f64() as f32);
+        let o: Obs = std::array::from_fn(|_| rng.next_f64() as f32);
+        let n: Obs = std::array::from_fn(|_| rng.next_f64() as f32);
         let a = [rng.next_f64() as f32 * 2.0 - 1.0, rng.next_f64() as f32, rng.next_f64() as f32];
         replay.push(&o, &a, rng.next_f64() as f32 * 100.0, &n, false);
     }
@@ -161,6 +162,7 @@ fn bench_model() -> (Vec<u8>, String) {
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,
         gearbox: export::Gearbox::CurrentGearRpm,
+        obs_spec: runtime::obs::ObsSpec::V1,
         command: String::new(),
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())

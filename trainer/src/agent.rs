@@ -4,6 +4,8 @@
 
 use export::{Activation, Algorithm, Network, Role};
 use runtime::obs::{ACTION_DIM, ACTION_HIGH, ACTION_LOW, OBS_DIM};
+
+use crate::env::Obs;
 use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
@@ -79,6 +81,14 @@ pub struct AgentConfig {
     /// fixed step size.
     #[serde(default)]
     pub grad_normalise: bool,
+    /// The observation's width, the networks' state input (ObsSpec v1:
+    /// 29; the training config's `Rules::obs_spec` sets it).
+    #[serde(default = "v1_obs_dim")]
+    pub obs_dim: usize,
+}
+
+fn v1_obs_dim() -> usize {
+    OBS_DIM
 }
 
 /// The dQ/da an OPGD actor step follows.
@@ -125,6 +135,7 @@ impl Default for AgentConfig {
             actor_gradient: ActorGradient::GradNet,
             grad_fit_steps: 1,
             grad_normalise: false,
+            obs_dim: OBS_DIM,
         }
     }
 }
@@ -168,8 +179,8 @@ pub trait Agent {
     fn sync_actor_target(&mut self);
 
     /// The policy's action for one observation (no noise).
-    fn act(&self, obs: &[f32; OBS_DIM], device: Device) -> [f32; ACTION_DIM] {
-        let v = self.actor().forward_one(obs, device);
+    fn act(&self, obs: &Obs, device: Device) -> [f32; ACTION_DIM] {
+        let v = self.actor().forward_one(&obs[..self.actor().inputs()], device);
         [v[0], v[1], v[2]]
     }
 }
@@ -185,7 +196,7 @@ pub fn widths(inputs: usize, hidden: &[i64], outputs: usize) -> Vec<i64> {
 /// The actor `pi(s)`: tanh steer, sigmoid accel and brake; the brake's
 /// output starts at `config.brake_bias`.
 pub fn actor(config: &AgentConfig, device: Device) -> Mlp {
-    let actor = Mlp::new(&widths(OBS_DIM, &config.hidden, ACTION_DIM), Activation::SteerPedals, device);
+    let actor = Mlp::new(&widths(config.obs_dim, &config.hidden, ACTION_DIM), Activation::SteerPedals, device);
     if config.brake_bias != 0.0 {
         actor.set_output_bias(2, config.brake_bias);
     }
@@ -196,7 +207,7 @@ pub fn actor(config: &AgentConfig, device: Device) -> Mlp {
 /// sums a state branch and an action branch; a plain MLP on the
 /// concatenation has the same capacity and is what the model file stores.)
 pub fn critic(config: &AgentConfig, device: Device) -> Mlp {
-    Mlp::new(&widths(OBS_DIM + ACTION_DIM, &config.hidden, 1), Activation::Identity, device)
+    Mlp::new(&widths(config.obs_dim + ACTION_DIM, &config.hidden, 1), Activation::Identity, device)
 }
 
 /// `[s, a]` along the feature axis.

@@ -32,14 +32,14 @@ use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig};
 use runtime::{
     driver::Gearbox,
-    obs::{self, ACTION_DIM, OBS_DIM},
+    obs::{ObsSpec, TrackProfile, ACTION_DIM, OBS_DIM_MAX},
     scr::{Init, ServerMessage},
     Action, Driver, DriverConfig, Sensors,
 };
 use sim::{session::SCR_FAN, Session, SessionConfig, Track};
 
-/// An observation.
-pub type Obs = [f32; OBS_DIM];
+/// An observation: the first `Rules::obs_spec.dim()` floats are its values.
+pub type Obs = [f32; OBS_DIM_MAX];
 
 /// What one step returns.
 #[derive(Clone, Debug, PartialEq)]
@@ -100,6 +100,24 @@ pub struct Rules {
     /// gear's rpm).
     #[serde(default)]
     pub gearbox: Gearbox,
+    /// What the policy observes (runs before it existed: ObsSpec v1).
+    #[serde(default, with = "obs_spec_version")]
+    pub obs_spec: ObsSpec,
+}
+
+/// An [`ObsSpec`] in configs and checkpoints: its model-file version.
+pub(crate) mod obs_spec_version {
+    use runtime::obs::ObsSpec;
+    use serde::{de::Error, Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(spec: &ObsSpec, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u16(spec.version())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ObsSpec, D::Error> {
+        let v = u16::deserialize(d)?;
+        ObsSpec::from_version(v).ok_or_else(|| D::Error::custom(format!("unknown ObsSpec v{v}")))
+    }
 }
 
 /// What a tick earns, in km/h (the units of `speedX`).
@@ -145,6 +163,7 @@ impl Rules {
             reward: Reward::GymTorcs,
             centre_weight: 1.0,
             gearbox: Gearbox::CurrentGearRpm,
+            obs_spec: ObsSpec::V1,
         };
 }
 
@@ -206,14 +225,20 @@ struct Episode {
     last_dist_raced: f32,
 }
 
+/// The observation of `s` under `rules`' spec, reading `curvature` ahead.
+fn observe(rules: &Rules, s: &Sensors, curvature: &[f32]) -> Obs {
+    rules.obs_spec.encode(s, TrackProfile::new(curvature).as_ref())
+}
+
 impl Episode {
     /// An episode that starts from the sensors `start`.
     fn new(rules: Rules, start: &Sensors) -> Episode {
         Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0, last_dist_raced: start.dist_raced }
     }
 
-    /// Judges the sensors after a step and builds its [`Step`].
-    fn step(&mut self, s: Sensors) -> Step {
+    /// Judges the sensors after a step and builds its [`Step`], observing
+    /// the track's `curvature`.
+    fn step(&mut self, s: Sensors, curvature: &[f32]) -> Step {
         let (terminated, truncated) = self.judge(&s);
         let penalty = if terminated { self.rules.crash_penalty } else { 0.0 };
         let earned = match self.rules.reward {
@@ -221,7 +246,7 @@ impl Episode {
             Reward::Progress => (s.dist_raced - self.last_dist_raced) / TICK_S * 3.6,
         };
         self.last_dist_raced = s.dist_raced;
-        Step { obs: obs::encode(&s), reward: earned - penalty, terminated, truncated, sensors: s }
+        Step { obs: observe(&self.rules, &s, curvature), reward: earned - penalty, terminated, truncated, sensors: s }
     }
 
     /// Counts the tick; returns (terminated, truncated).
@@ -247,6 +272,8 @@ impl Episode {
 pub struct SimEnv {
     /// One session per track; `session` is the current episode's.
     sessions: Vec<Session>,
+    /// Each session's track curvature (ObsSpec v2).
+    profiles: Vec<Vec<f32>>,
     session: usize,
     driver: Driver<'static>,
     sensors: Sensors,
@@ -264,6 +291,7 @@ impl SimEnv {
     pub fn on_tracks(tracks: Vec<Arc<Track>>, rules: Rules) -> SimEnv {
         assert!(!tracks.is_empty(), "SimEnv needs a track");
         SimEnv {
+            profiles: tracks.iter().map(|t| t.curvature_profile()).collect(),
             sessions: tracks.into_iter().map(|t| Session::new(SessionConfig::new(t))).collect(),
             session: 0,
             driver: driver(rules.gearbox),
@@ -314,13 +342,13 @@ impl Env for SimEnv {
         }
         self.sensors = s;
         self.episode = Episode::new(self.episode.rules, &s);
-        Ok(obs::encode(&s))
+        Ok(observe(&self.episode.rules, &s, &self.profiles[self.session]))
     }
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
         let a = self.driver.complete(&self.sensors, action);
         self.sensors = self.sessions[self.session].step(&a);
-        Ok(self.episode.step(self.sensors))
+        Ok(self.episode.step(self.sensors, &self.profiles[self.session]))
     }
 
     fn laps(&self) -> u32 {
@@ -345,6 +373,8 @@ impl Env for SimEnv {
 /// trainer answering old ticks). Episodes restart the race with `(meta 1)`.
 pub struct ScrEnv {
     client: Client,
+    /// The server's track's curvature (ObsSpec v2; empty: none given).
+    profile: Vec<f32>,
     driver: Driver<'static>,
     sensors: Sensors,
     episode: Episode,
@@ -352,10 +382,15 @@ pub struct ScrEnv {
 }
 
 impl ScrEnv {
-    /// Opens a socket to `host:port` (nothing is sent until `reset`).
-    pub fn connect(server: &str, rules: Rules) -> Result<ScrEnv> {
+    /// Opens a socket to `host:port` (nothing is sent until `reset`);
+    /// `track` is the server's, for an observation that reads the road
+    /// ahead.
+    pub fn connect(server: &str, track: Option<&Track>, rules: Rules) -> Result<ScrEnv> {
         if rules.random_starts > 0.0 {
             bail!("random starts need the embedded simulator (--env sim): an SCR server always starts on the grid");
+        }
+        if rules.obs_spec.needs_track() && track.is_none() {
+            bail!("ObsSpec v{} reads the track's curvature: name the server's track with --track", rules.obs_spec.version());
         }
         let addr = std::net::ToSocketAddrs::to_socket_addrs(server)
             .with_context(|| format!("cannot resolve SCR server `{server}`"))?
@@ -372,6 +407,7 @@ impl ScrEnv {
         };
         Ok(ScrEnv {
             client: Client::connect(config)?,
+            profile: track.map(Track::curvature_profile).unwrap_or_default(),
             driver: driver(rules.gearbox),
             sensors: Sensors::IDLE,
             episode: Episode::new(rules, &Sensors::IDLE),
@@ -423,14 +459,14 @@ impl Env for ScrEnv {
         }
         self.sensors = s;
         self.episode = Episode::new(self.episode.rules, &s);
-        Ok(obs::encode(&s))
+        Ok(observe(&self.episode.rules, &s, &self.profile))
     }
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
         let a = self.driver.complete(&self.sensors, action);
         self.client.send_action(&a)?;
         self.sensors = self.next_sensors()?;
-        Ok(self.episode.step(self.sensors))
+        Ok(self.episode.step(self.sensors, &self.profile))
     }
 
     fn laps(&self) -> u32 {
@@ -454,7 +490,7 @@ impl Env for ScrEnv {
 /// Parses `--env`: `sim` (default) or `scr:HOST:PORT`.
 pub fn open(spec: &str, tracks: Vec<Arc<Track>>, rules: Rules) -> Result<Box<dyn Env>> {
     if let Some(addr) = spec.strip_prefix("scr:") {
-        return Ok(Box::new(ScrEnv::connect(addr, rules)?));
+        return Ok(Box::new(ScrEnv::connect(addr, tracks.first().map(|t| &**t), rules)?));
     }
     if spec != "sim" {
         bail!("unknown --env `{spec}`: use `sim` or `scr:HOST:PORT`");

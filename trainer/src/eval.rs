@@ -5,7 +5,10 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use export::Refinement;
-use runtime::{obs::ACTION_DIM, Action, Driver, DriverConfig, Model, Sensors};
+use runtime::{
+    obs::{TrackProfile, ACTION_DIM},
+    Action, Driver, DriverConfig, Model, Sensors,
+};
 use sim::{session::SCR_FAN, Session, SessionConfig, Track};
 
 /// One track's result.
@@ -60,7 +63,9 @@ pub fn evaluate_held(
         let r = model.refinement();
         model = model.with_refinement(Refinement { steps: k, alpha: r.alpha });
     }
-    let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, brake_floor, ..DriverConfig::default() });
+    let curvature = t.curvature_profile();
+    let profile = TrackProfile::new(&curvature).with_context(|| format!("`{track}` has no curvature profile"))?;
+    let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, brake_floor, ..DriverConfig::default() }).with_track(profile);
     let mut session = Session::new(SessionConfig::new(t));
     let mut s = session.reset(0);
     let (mut off, mut worst, mut ticks, mut first_off_m) = (0u64, 0.0f64, 0u64, None);
@@ -152,6 +157,7 @@ pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, dec
     let bytes = std::fs::read(&model_path).with_context(|| format!("cannot read {}", model_path.display()))?;
     let mut weights = vec![0.0; export::weights_needed(&bytes)?];
     let model = Model::load(&bytes, &mut weights).map_err(|e| anyhow::anyhow!("{}: {e}", model_path.display()))?;
+    anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} does not hold the run's ObsSpec", model_path.display());
     let config = TrainConfig {
         random_starts: 0.0,
         action_repeat: decision_ticks.unwrap_or(config.action_repeat).max(1),
@@ -166,7 +172,7 @@ pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, dec
         let mut obs = env.reset(config.seed.wrapping_add(1_000_000 + episode))?;
         let (mut pulse, mut ret) = (BrakePulse::default(), 0.0);
         loop {
-            let a = noise.apply(model.policy_action(&obs, &mut scratch), 0, &mut rng, &mut pulse);
+            let a = noise.apply(model.policy_action(&obs[..model.obs_spec().dim()], &mut scratch), 0, &mut rng, &mut pulse);
             let step = env.step_for(a, config.action_repeat)?;
             ret += step.reward as f64;
             obs = step.obs;

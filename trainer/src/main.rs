@@ -220,6 +220,11 @@ struct TrainArgs {
     /// came out level, docs/RESULTS.md section 10)
     #[arg(long, default_value = "current-gear-rpm", value_parser = gearbox)]
     gearbox: export::Gearbox,
+    /// What the policy observes: 1 (the 29 SCR sensor values) or 2 (those
+    /// and the road's curvature over the next 300 m, read from the track's
+    /// file: the bot then needs --track; runtime/src/obs.rs)
+    #[arg(long, default_value = "1", value_parser = obs_spec)]
+    obs_spec: runtime::obs::ObsSpec,
     /// Discount per decision (0.995 per 2-tick decision looks as far ahead,
     /// about 8 s, as 0.99 per 4 ticks; DDPG-Keras-Torcs: 0.99 per tick).
     #[arg(long, default_value_t = 0.995)]
@@ -533,8 +538,13 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         reward: a.reward,
         centre_weight: a.centre_weight,
         gearbox: a.gearbox,
+        obs_spec: a.obs_spec,
         command: command_line(),
     }
+}
+
+fn obs_spec(version: &str) -> Result<runtime::obs::ObsSpec, String> {
+    version.parse().ok().and_then(runtime::obs::ObsSpec::from_version).ok_or_else(|| "1 or 2".into())
 }
 
 fn gearbox(name: &str) -> Result<export::Gearbox, String> {

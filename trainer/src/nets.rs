@@ -53,6 +53,11 @@ impl Mlp {
         h
     }
 
+    /// Input width.
+    pub fn inputs(&self) -> usize {
+        self.transposed[0].0.size()[0] as usize
+    }
+
     /// Forward on one input (batch 1), no gradient: what an agent acts with.
     pub fn forward_one(&self, x: &[f32], device: Device) -> Vec<f32> {
         tch::no_grad(|| {

@@ -24,7 +24,7 @@
 //!   OPGD's loss curve (the paper's Figure 2).
 
 use export::{Activation, Algorithm, Network, Role};
-use runtime::obs::{ACTION_DIM, OBS_DIM};
+use runtime::obs::ACTION_DIM;
 use tch::{Device, Tensor};
 
 use crate::{
@@ -238,7 +238,7 @@ impl Opgd {
 
 /// A fresh f_grad: `[s, a]` in, dQ/da out, a linear head.
 fn grad_net(config: &AgentConfig, device: Device) -> Mlp {
-    Mlp::new(&agent::widths(OBS_DIM + ACTION_DIM, &config.hidden, ACTION_DIM), Activation::Identity, device)
+    Mlp::new(&agent::widths(config.obs_dim + ACTION_DIM, &config.hidden, ACTION_DIM), Activation::Identity, device)
 }
 
 /// What [`Opgd::climb`] measured.
@@ -286,7 +286,7 @@ pub fn q_table(obs: &Tensor, mu: &Tensor, delta: f64, q: impl Fn(&Tensor) -> Ten
         }
         let k = probes.len() as i64;
         let actions = Tensor::stack(&probes, 1); // [B, K, A]
-        let states = obs.unsqueeze(1).expand([b, k, OBS_DIM as i64], false);
+        let states = obs.unsqueeze(1).expand([b, k, obs.size()[1]], false);
         let q = q(&agent::state_action(&states.reshape([b * k, -1]), &actions.reshape([b * k, a]))).view([b, k]);
         (actions, q)
     }

@@ -18,7 +18,7 @@ use std::{
 
 use anyhow::{bail, Context, Result};
 use export::{Header, ModelFile, Provenance, Refinement};
-use runtime::obs::{ACTION_DIM, OBS_SPEC_VERSION};
+use runtime::obs::{ObsSpec, ACTION_DIM};
 use serde::{Deserialize, Serialize};
 use sim::{rng::Rng, Track};
 use tch::{Device, Kind, Tensor};
@@ -155,6 +155,10 @@ pub struct TrainConfig {
     /// (runs before it existed: the current gear's rpm).
     #[serde(default)]
     pub gearbox: export::Gearbox,
+    /// What the policy observes, in training and in the model file (runs
+    /// before it existed: ObsSpec v1).
+    #[serde(default, with = "env::obs_spec_version")]
+    pub obs_spec: ObsSpec,
     /// The command line that started the run (the model file's
     /// provenance; empty when a program built the config).
     #[serde(default)]
@@ -190,6 +194,7 @@ impl TrainConfig {
             reward: self.reward,
             centre_weight: self.centre_weight,
             gearbox: self.gearbox,
+            obs_spec: self.obs_spec,
         }
     }
 
@@ -324,9 +329,10 @@ pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
 
 /// Builds the agent a config asks for.
 pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>> {
+    let agent = crate::agent::AgentConfig { obs_dim: config.obs_spec.dim(), ..config.agent.clone() };
     Ok(match config.algo {
         Algo::Opgd => {
-            let mut a = Opgd::new(config.agent.clone(), device);
+            let mut a = Opgd::new(agent, device);
             if let Some(path) = &config.grad_net {
                 let bytes = fs::read(path).with_context(|| format!("cannot read --grad-net {}", path.display()))?;
                 let mut buf = vec![0.0; export::weights_needed(&bytes).with_context(|| format!("bad model file {}", path.display()))?];
@@ -336,8 +342,8 @@ pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>
             }
             Box::new(a)
         }
-        Algo::Ddpg => Box::new(Ddpg::new(config.agent.clone(), device)),
-        Algo::Td3 => Box::new(Td3::new(config.agent.clone(), device)),
+        Algo::Ddpg => Box::new(Ddpg::new(agent, device)),
+        Algo::Td3 => Box::new(Td3::new(agent, device)),
     })
 }
 
@@ -359,7 +365,7 @@ pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
 /// its policy network.
 pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: u64, git: &str) -> Result<Vec<u8>> {
     let header = Header {
-        obs_spec_version: OBS_SPEC_VERSION,
+        obs_spec_version: config.obs_spec.version(),
         algorithm: agent.algorithm(),
         provenance: Provenance { track: &config.track, seed: config.seed, steps, git_revision: git, command: &config.command },
         refinement: Refinement { steps: if config.algo == Algo::Opgd { config.refine_steps } else { 0 }, alpha: 0.05 },
@@ -461,13 +467,21 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     tch::manual_seed(config.seed as i64);
     let mut agent = make_agent(config, device)?;
     let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
-    let mut replay = Replay::new(config.agent.buffer);
+    let mut replay = Replay::new(config.agent.buffer, config.obs_spec.dim());
     let mut progress = Progress { rng: config.seed ^ 0xA11CE, episode_seed: config.seed, ..Progress::default() };
     let mut resumed = config.clone();
     if resume && out.join(CHECKPOINT).exists() {
         let (named, saved, saved_config) = load_checkpoint(out, device)?;
         if saved_config.algo != config.algo || saved_config.track != config.track || saved_config.seed != config.seed {
             bail!("{} was written by another run (algo, track or seed differ); use a new --out", out.display());
+        }
+        if saved_config.obs_spec != config.obs_spec {
+            bail!(
+                "{} was trained on ObsSpec v{}; resume it with --obs-spec {} (or train into a new --out)",
+                out.display(),
+                saved_config.obs_spec.version(),
+                saved_config.obs_spec.version()
+            );
         }
         agent.load(&named)?;
         average.load(&named)?;
@@ -520,9 +534,10 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     // not checkpointed: replaying the interrupted episode's actions restores
     // the simulator and these alike).
     let mut trace = EpisodeTrace::default();
+    let obs_dim = config.obs_spec.dim();
     for a in progress.episode_actions.clone() {
         let step = env.step_for(a, repeat)?;
-        trace.push(&obs, &a, step.reward);
+        trace.push(&obs[..obs_dim], &a, step.reward);
         obs = step.obs;
     }
 
@@ -534,7 +549,7 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         let a = config.noise.apply(agent.act(&obs, device), progress.step, &mut rng, &mut progress.brake_pulse);
         let step = env.step_for(a, repeat)?;
         replay.push(&obs, &a, step.reward, &step.obs, step.terminated);
-        trace.push(&obs, &a, step.reward);
+        trace.push(&obs[..obs_dim], &a, step.reward);
         progress.episode_actions.push(a);
         progress.episode_return += step.reward as f64;
         obs = step.obs;
@@ -685,7 +700,7 @@ impl EpisodeTrace {
         }
         let mc = returns[..half].iter().sum::<f64>() / half as f64;
         let q = tch::no_grad(|| {
-            let s = Tensor::from_slice(&self.obs[..half * runtime::obs::OBS_DIM]).view([half as i64, -1]).to_device(device);
+            let s = Tensor::from_slice(&self.obs[..half * (critic.inputs() - ACTION_DIM)]).view([half as i64, -1]).to_device(device);
             let a = Tensor::from_slice(&self.actions[..half * ACTION_DIM]).view([half as i64, -1]).to_device(device);
             critic.forward(&crate::agent::state_action(&s, &a)).mean(Kind::Float).double_value(&[])
         });
@@ -813,7 +828,7 @@ fn imitate(
         let noisy = if (k / 500) % 2 == 0 { clean } else { noise.apply(clean, 0, rng, &mut pulse) };
         let step = env.step_for(noisy, repeat)?;
         replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
-        states.extend_from_slice(&obs);
+        states.extend_from_slice(&obs[..config.obs_spec.dim()]);
         labels.extend_from_slice(&clean);
         obs = step.obs;
         if step.terminated || step.truncated {

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use runtime::obs::{ObsSpec, TrackProfile, OBS_DIM};
 use trainer::env::{centre_weighted_reward, reward, Env, Reward, Rules, SimEnv};
 
 fn env(rules: Rules) -> SimEnv {
@@ -125,8 +126,31 @@ fn exploring_starts_put_the_car_anywhere_at_speed_by_the_seed_alone() {
 #[test]
 fn exploring_starts_are_refused_on_an_scr_server() {
     let rules = Rules { random_starts: 0.5, ..Rules::DDPG_KERAS_TORCS };
-    let err = trainer::env::ScrEnv::connect("127.0.0.1:9", rules).err().expect("refused");
+    let err = trainer::env::ScrEnv::connect("127.0.0.1:9", None, rules).err().expect("refused");
     assert!(err.to_string().contains("embedded simulator"), "{err}");
+}
+
+#[test]
+fn an_observation_of_the_road_ahead_needs_the_servers_track() {
+    let rules = Rules { obs_spec: ObsSpec::V2, ..Rules::DDPG_KERAS_TORCS };
+    let err = trainer::env::ScrEnv::connect("127.0.0.1:9", None, rules).err().expect("refused");
+    assert!(err.to_string().contains("--track"), "{err}");
+}
+
+#[test]
+fn the_simulator_observes_the_curvature_ahead_of_the_car() {
+    // opgd-oval from the grid: a straight, then its first turn ahead.
+    let mut v2 = env(Rules { obs_spec: ObsSpec::V2, ..Rules::DDPG_KERAS_TORCS });
+    let first = v2.reset(0).unwrap();
+    let v1 = runtime::obs::encode(&v2.sensors());
+    assert_eq!(&first[..OBS_DIM], &v1);
+    let track = sim::Track::load("opgd-oval").unwrap();
+    let profile = track.curvature_profile();
+    let ahead = TrackProfile::new(&profile).unwrap().curvature_ahead(v2.sensors().dist_from_start);
+    assert_eq!(&first[OBS_DIM..], &ahead);
+    assert!(ahead.iter().any(|&k| k != 0.0), "a turn within 300 m: {ahead:?}");
+    // v1 leaves the rest of the array 0.
+    assert!(env(Rules::DDPG_KERAS_TORCS).reset(0).unwrap()[OBS_DIM..].iter().all(|&x| x == 0.0));
 }
 
 #[test]

@@ -8,7 +8,7 @@ use std::{
 };
 
 use runtime::{
-    obs::OBS_DIM,
+    obs::{ObsSpec, OBS_DIM},
     policy::{Backend, Scratch},
     Model,
 };
@@ -73,6 +73,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,
         gearbox: export::Gearbox::CurrentGearRpm,
+        obs_spec: ObsSpec::V1,
         command: String::new(),
     }
 }
@@ -263,6 +264,29 @@ fn resume_continues_exactly() {
     assert_events_follow_metrics(&split);
     // Provenance differs only in nothing: same steps, same weights.
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
+}
+
+#[test]
+fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spec() {
+    tch::set_num_threads(1);
+    let (whole, split) = (run_dir("whole-v2"), run_dir("split-v2"));
+    let config = |steps| TrainConfig { obs_spec: ObsSpec::V2, eval_every: 500, ..small(Algo::Td3, steps) };
+    train(&config(1000), &whole, false, Device::Cpu, true).unwrap();
+    train(&config(500), &split, false, Device::Cpu, true).unwrap();
+    // A run is resumed only with the spec it trained on.
+    let v1 = train(&small(Algo::Td3, 1000), &split, true, Device::Cpu, true).unwrap_err().to_string();
+    assert!(v1.contains("ObsSpec v2") && v1.contains("--obs-spec 2"), "{v1}");
+    train(&config(1000), &split, true, Device::Cpu, true).unwrap();
+    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
+    let bytes = read(&whole.join("policy.model"));
+    assert_eq!(bytes, read(&split.join("policy.model")));
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V2, 2));
+    assert_eq!(model.policy().inputs(), ObsSpec::V2.dim());
+    // The evaluations drove it with the track's curvature.
+    let evals = std::fs::read_to_string(whole.join("evals.csv")).unwrap();
+    assert_eq!(evals.lines().count(), 3, "{evals}");
 }
 
 #[test]

@@ -347,6 +347,22 @@ impl Track {
         Track { name, category, length, segments, grid, by_metre, merged, merged_of }
     }
 
+    /// The centre line's curvature at the middle of each metre of the lap
+    /// (1/m, + left; 0 on a straight): ObsSpec v2's
+    /// `runtime::obs::TrackProfile`.
+    pub fn curvature_profile(&self) -> Vec<f32> {
+        (0..self.length.ceil() as usize)
+            .map(|m| {
+                let seg = &self.segments[self.segment_at(m as f64 + 0.5)];
+                match seg.kind {
+                    Kind::Straight => 0.0,
+                    Kind::Left => (1.0 / seg.radius) as f32,
+                    Kind::Right => (-1.0 / seg.radius) as f32,
+                }
+            })
+            .collect()
+    }
+
     /// The sub-segment holding `dist` (wrapped into the lap).
     pub fn segment_at(&self, dist: f64) -> usize {
         let d = dist.rem_euclid(self.length);
