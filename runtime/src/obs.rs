@@ -14,12 +14,16 @@
 //!
 //! ObsSpec v2, 39 floats: v1's 29, then the road's curvature ahead: the
 //! centre line's mean curvature (1/m, + left) over [`CURVATURE_WINDOWS`]
-//! windows of [`CURVATURE_WINDOW_M`] m from `distFromStart` on, times
-//! [`CURVATURE_SCALE`] and held to +-[`CURVATURE_CLIP`] (a 350 m sweeper
-//! reads 0.14, a 25 m hairpin 2). The rangefinders end at 200 m and read
-//! a fast sweeper and a corner alike; a car at 80 m/s needs about 190 m
-//! to brake for a hairpin. SCR sends no curvature: the client reads it
-//! from the track's file ([`TrackProfile`]), as TORCS's own robots do.
+//! windows of [`CURVATURE_WINDOW_M`] m from [`CURVATURE_FROM_M`] m beyond
+//! `distFromStart` (100-400 m ahead), times [`CURVATURE_SCALE`] and held
+//! to +-[`CURVATURE_CLIP`] (a 350 m sweeper reads 0.14, a 25 m hairpin 2).
+//! The rangefinders end at 200 m and read a fast sweeper and a corner
+//! alike; a car at 80 m/s needs about 190 m to brake for a hairpin. The
+//! first 100 m are left to the rangefinders, which see where the car is
+//! on the road (with the curvature from 0 m on, two seeds learned to steer
+//! by the map and left the track: docs/RESULTS.md section 16). SCR sends
+//! no curvature: the client reads it from the track's file
+//! ([`TrackProfile`]), as TORCS's own robots do.
 //!
 //! A non-finite sensor value encodes as 0, so a NaN from a broken server
 //! can never reach the network.
@@ -34,8 +38,10 @@ pub const OBS_DIM: usize = 29;
 pub const OBS_DIM_MAX: usize = OBS_DIM + CURVATURE_WINDOWS;
 /// ObsSpec v2: how many windows of curvature ahead.
 pub const CURVATURE_WINDOWS: usize = 10;
-/// ObsSpec v2: each window's length, m (10 of them: 300 m ahead).
+/// ObsSpec v2: each window's length, m (10 of them: 300 m).
 pub const CURVATURE_WINDOW_M: usize = 30;
+/// ObsSpec v2: where the first window starts, m ahead of the car.
+pub const CURVATURE_FROM_M: usize = 100;
 /// ObsSpec v2: curvature (1/m) times this is the input.
 pub const CURVATURE_SCALE: f32 = 50.0;
 /// ObsSpec v2: the input's bound (a 25 m radius and tighter read the same).
@@ -129,7 +135,7 @@ impl<'a> TrackProfile<'a> {
     pub fn curvature_ahead(&self, dist_from_start: f32) -> [f32; CURVATURE_WINDOWS] {
         let n = self.curvature.len();
         // `as` saturates and sends NaN to 0: never out of range.
-        let start = (dist_from_start.max(0.0) as usize) % n;
+        let start = (dist_from_start.max(0.0) as usize) % n + CURVATURE_FROM_M;
         let mut out = [0.0; CURVATURE_WINDOWS];
         for (w, dst) in out.iter_mut().enumerate() {
             let mut sum = 0.0;
@@ -219,12 +225,14 @@ mod tests {
         k[100..160].fill(1.0 / 50.0);
         k[160..].fill(-1.0 / 25.0);
         let track = TrackProfile::new(&k).unwrap();
+        // From 70 m the windows start at 170 m: all the right-hander.
         let a = track.curvature_ahead(70.0);
-        assert_eq!(a[0], 0.0);
-        assert!((a[1] - 1.0).abs() < 1e-5 && (a[2] - 1.0).abs() < 1e-5, "{a:?}");
-        assert_eq!(a[3], -2.0);
-        // 390 m: the last 10 m of the lap, then the start's straight.
-        let b = track.curvature_ahead(390.0);
+        assert_eq!(a[0], -2.0);
+        let a = track.curvature_ahead(0.0);
+        assert!((a[0] - 1.0).abs() < 1e-5 && (a[1] - 1.0).abs() < 1e-5, "{a:?}");
+        assert_eq!(a[2], -2.0);
+        // From 290 m: the lap's last 10 m, then the start's straight.
+        let b = track.curvature_ahead(290.0);
         assert!((b[0] - (-2.0 / 3.0)).abs() < 1e-5, "{b:?}");
         assert_eq!(b[1], 0.0);
         assert_eq!(track.curvature_ahead(f32::NAN), track.curvature_ahead(0.0));

@@ -82,8 +82,8 @@ pub struct AgentConfig {
     #[serde(default)]
     pub grad_normalise: bool,
     /// The observation's width, the networks' state input (ObsSpec v1:
-    /// 29; the training config's `Rules::obs_spec` sets it).
-    #[serde(default = "v1_obs_dim")]
+    /// 29); not saved: the training config's `obs_spec` sets it.
+    #[serde(skip, default = "v1_obs_dim")]
     pub obs_dim: usize,
 }
 

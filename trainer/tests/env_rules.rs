@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use runtime::obs::{ObsSpec, TrackProfile, OBS_DIM};
+use runtime::obs::{ObsSpec, TrackProfile, CURVATURE_FROM_M, CURVATURE_WINDOW_M, OBS_DIM};
 use trainer::env::{centre_weighted_reward, reward, Env, Reward, Rules, SimEnv};
 
 fn env(rules: Rules) -> SimEnv {
@@ -139,16 +139,23 @@ fn an_observation_of_the_road_ahead_needs_the_servers_track() {
 
 #[test]
 fn the_simulator_observes_the_curvature_ahead_of_the_car() {
-    // opgd-oval from the grid: a straight, then its first turn ahead.
+    // opgd-oval from the grid, the built-in controller driving: every
+    // observation is v1's, then the track's curvature ahead of that tick.
     let mut v2 = env(Rules { obs_spec: ObsSpec::V2, ..Rules::DDPG_KERAS_TORCS });
-    let first = v2.reset(0).unwrap();
-    let v1 = runtime::obs::encode(&v2.sensors());
-    assert_eq!(&first[..OBS_DIM], &v1);
+    let mut obs = v2.reset(0).unwrap();
     let track = sim::Track::load("opgd-oval").unwrap();
     let profile = track.curvature_profile();
-    let ahead = TrackProfile::new(&profile).unwrap().curvature_ahead(v2.sensors().dist_from_start);
-    assert_eq!(&first[OBS_DIM..], &ahead);
-    assert!(ahead.iter().any(|&k| k != 0.0), "a turn within 300 m: {ahead:?}");
+    let profile = TrackProfile::new(&profile).unwrap();
+    let controller = runtime::Driver::new(None, runtime::DriverConfig::default());
+    let mut turns = 0;
+    for _ in 0..1000 {
+        let s = v2.sensors();
+        assert_eq!(&obs[..OBS_DIM], &runtime::obs::encode(&s));
+        assert_eq!(&obs[OBS_DIM..], &profile.curvature_ahead(s.dist_from_start));
+        turns += obs[OBS_DIM..].iter().any(|&k| k != 0.0) as u32;
+        obs = v2.step(runtime::obs::clip_action(controller.built_in(&s))).unwrap().obs;
+    }
+    assert!(turns > 100, "a turn 100-400 m ahead on {turns} ticks");
     // v1 leaves the rest of the array 0.
     assert!(env(Rules::DDPG_KERAS_TORCS).reset(0).unwrap()[OBS_DIM..].iter().all(|&x| x == 0.0));
 }
@@ -233,4 +240,43 @@ fn a_set_of_tracks_gives_each_episode_one_by_its_seed() {
         assert_eq!(one.reset(seed).unwrap(), plain.reset(seed).unwrap());
         assert_eq!(one.step([0.1, 0.7, 0.0]).unwrap(), plain.step([0.1, 0.7, 0.0]).unwrap());
     }
+}
+
+#[test]
+fn the_curvature_ahead_leads_the_steering_through_the_corners() {
+    // The built-in controller steers along the track's axis: where the road
+    // ahead turns left (curvature > 0) it steers left (steer > 0) once there.
+    let track = Arc::new(sim::Track::load("g-track-2").unwrap());
+    let mut env = SimEnv::new(track, Rules { obs_spec: ObsSpec::V2, max_ticks: 3000, ..Rules::DDPG_KERAS_TORCS });
+    let controller = runtime::Driver::new(None, runtime::DriverConfig::default());
+    let mut obs = env.reset(0).unwrap();
+    let (mut ahead, mut steer, mut raced) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..3000 {
+        let a = runtime::obs::clip_action(controller.built_in(&env.sensors()));
+        ahead.push(obs[OBS_DIM] as f64);
+        steer.push(a[0] as f64);
+        raced.push(env.sensors().dist_raced);
+        let step = env.step(a).unwrap();
+        obs = step.obs;
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    assert!(ahead.len() > 2000, "drove {} ticks", ahead.len());
+    // The first window's curvature against the steering where the car is
+    // in the middle of that window.
+    let mid = (CURVATURE_FROM_M + CURVATURE_WINDOW_M / 2) as f32;
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for i in 0..ahead.len() {
+        if let Some(j) = (i..raced.len()).find(|&j| raced[j] >= raced[i] + mid) {
+            x.push(ahead[i]);
+            y.push(steer[j]);
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (mx, my) = (mean(&x), mean(&y));
+    let cov: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let (vx, vy): (f64, f64) = (x.iter().map(|a| (a - mx).powi(2)).sum(), y.iter().map(|b| (b - my).powi(2)).sum());
+    let r = cov / (vx * vy).sqrt();
+    assert!(r > 0.5, "curvature ahead and steering there correlate by {r:.3}");
 }
