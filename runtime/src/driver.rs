@@ -150,11 +150,6 @@ impl<'m> Driver<'m> {
         self
     }
 
-    /// The track's curvature, if given.
-    pub fn track(&self) -> Option<&TrackProfile<'m>> {
-        self.track.as_ref()
-    }
-
     /// Forgets per-race state (after `***restart***`).
     pub fn reset(&mut self) {
         self.gear = 1;
