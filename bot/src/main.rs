@@ -29,7 +29,8 @@ struct Args {
     #[arg(long)]
     model: Option<PathBuf>,
     /// The race's track (a torcs-data name or a track XML): models of
-    /// ObsSpec v2 read the road's curvature ahead from it, and need it.
+    /// ObsSpec v2 read the road's curvature ahead from it, and need it
+    /// (v1 models ignore it).
     #[arg(long)]
     track: Option<String>,
     /// Client id sent in the init message (the SCR server wants `SCR...`).
@@ -163,13 +164,15 @@ fn run() -> Result<()> {
     };
     let traffic = runtime::traffic::TrafficConfig { enabled: !args.no_traffic_guard, ..Default::default() };
     let driving = DriverConfig { angles, traffic, brake_floor: args.brake_floor, ..DriverConfig::default() };
-    let spec = model.as_ref().map(Model::obs_spec);
+    // Only a model that reads the road ahead loads the track: a v1 race
+    // never fails on a track file the simulator cannot read.
+    let needs_track = model.as_ref().is_some_and(|m| m.obs_spec().needs_track());
     let curvature = match &args.track {
-        Some(name) => sim::Track::load(name).with_context(|| format!("cannot load --track {name}"))?.curvature_profile(),
-        None if spec.is_some_and(|s| s.needs_track()) => {
-            bail!("the model observes the road ahead (ObsSpec v2): name the race's track with --track")
+        Some(name) if needs_track => {
+            sim::Track::load(name).with_context(|| format!("cannot load --track {name}"))?.curvature_profile()
         }
-        None => Vec::new(),
+        None if needs_track => bail!("the model observes the road ahead (ObsSpec v2): name the race's track with --track"),
+        _ => Vec::new(),
     };
     let mut driver = Driver::new(model, driving);
     if let Some(profile) = TrackProfile::new(&curvature) {
