@@ -30,8 +30,6 @@
 
 use crate::scr::Sensors;
 
-/// The newest observation encoding this module implements.
-pub const OBS_SPEC_VERSION: u16 = 2;
 /// ObsSpec v1's width (the first [`OBS_DIM`] floats of every spec).
 pub const OBS_DIM: usize = 29;
 /// The widest observation of any spec.
@@ -122,11 +120,6 @@ impl<'a> TrackProfile<'a> {
             return None;
         }
         Some(TrackProfile { curvature })
-    }
-
-    /// The lap's length in whole metres.
-    pub fn metres(&self) -> usize {
-        self.curvature.len()
     }
 
     /// ObsSpec v2's curvature inputs at `dist_from_start` (m): each

@@ -225,9 +225,11 @@ struct Episode {
     last_dist_raced: f32,
 }
 
-/// The observation of `s` under `rules`' spec, reading `curvature` ahead.
+/// The observation of `s` under `rules`' spec, reading `curvature` ahead
+/// (checked only for a spec that reads it: v1's ticks skip the scan).
 fn observe(rules: &Rules, s: &Sensors, curvature: &[f32]) -> Obs {
-    rules.obs_spec.encode(s, TrackProfile::new(curvature).as_ref())
+    let track = if rules.obs_spec.needs_track() { TrackProfile::new(curvature) } else { None };
+    rules.obs_spec.encode(s, track.as_ref())
 }
 
 impl Episode {
