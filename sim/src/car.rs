@@ -15,11 +15,12 @@
 //! damper, their mean taken back as the body settles; brakes that lock;
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
 //! resistance and the yaw damping it gives; the road's grade and banking
-//! (weight by their cosines, gravity downhill); barrier collisions with
-//! damage.
-//! Dropped: the body's heave, pitch and roll states and the wheels' mass
-//! (loads are quasi-static), so no `speedZ`; car-to-car SOLID contact (see
-//! `session` for the simple contact model).
+//! (weight by their cosines, gravity downhill); the body's heave on each
+//! axle's springs and dampers over the road's vertical curve (crests and
+//! dips); barrier collisions with damage.
+//! Dropped: the body's pitch and roll states and the wheels' mass (those
+//! loads are quasi-static); car-to-car SOLID contact (see `session` for the
+//! simple contact model).
 
 use std::{f64::consts::PI, ops::RangeInclusive};
 
@@ -616,8 +617,57 @@ pub struct Car {
     /// The load the bumps have added to each wheel on average, N, which
     /// the body takes back by settling (see [`BODY_SETTLING`]).
     bump_bias: [f64; 4],
+    /// The body on its springs over the road's vertical curve.
+    heave: Heave,
     /// What each tyre had at the last step: FL, FR, RL, RR.
     pub wheels: [WheelState; 4],
+}
+
+/// The body's heave on each axle's springs over the road's vertical curve:
+/// TORCS's body rides its springs, so a crest unloads the wheels with the
+/// lag and overshoot of the springs and dampers rather than at once.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Heave {
+    /// Each axle's springs compressed beyond the level road's load, m:
+    /// front, rear.
+    compression: [f64; 2],
+    /// How fast, m/s.
+    rate: [f64; 2],
+}
+
+impl Heave {
+    /// One step under the road's upward acceleration under the car
+    /// (`road_lift`, v^2 d2z/ds2), on a car of mass `m` whose axles carry
+    /// `level` on a level road: the load the springs and dampers add to
+    /// each axle.
+    fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> [f64; 2] {
+        let b = p.bellcrank;
+        let mut load = [0.0; 2];
+        for axle in 0..2 {
+            let share = if axle == 0 { p.front_weight } else { 1.0 - p.front_weight };
+            let springs = 2.0 * (p.wheel_rate * self.compression[axle] + b * damper_force(&p.dampers[axle], b * self.rate[axle]));
+            // The wheels push on the road, never pull.
+            load[axle] = springs.max(-level[axle]);
+            self.rate[axle] += (road_lift - load[axle] / (m * share)) * DT;
+            self.compression[axle] += self.rate[axle] * DT;
+        }
+        load
+    }
+
+    /// At rest under a steady `road_lift`.
+    fn settled(p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> Heave {
+        let mut compression = [0.0; 2];
+        for (axle, c) in compression.iter_mut().enumerate() {
+            let share = if axle == 0 { p.front_weight } else { 1.0 - p.front_weight };
+            *c = (m * share * road_lift).max(-level[axle]) / (2.0 * p.wheel_rate);
+        }
+        Heave { compression, rate: [0.0; 2] }
+    }
+
+    /// The body's vertical speed on its springs (they stretching: up), m/s.
+    fn body_speed(&self) -> f64 {
+        -(self.rate[0] + self.rate[1]) / 2.0
+    }
 }
 
 /// One tyre at the last physics step, in the units of TORCS's
@@ -747,6 +797,7 @@ impl Car {
             last_axle_fy: [0.0; 2],
             last_bump: [f64::NAN; 4],
             bump_bias: [0.0; 4],
+            heave: Heave::default(),
             wheels: [WheelState::default(); 4],
         }
     }
@@ -771,6 +822,11 @@ impl Car {
         let gear = (1..=top).find(|&g| engine_at(g) < 0.8 * limiter).unwrap_or(top);
         car.engine = engine_at(gear).clamp(tickover, limiter);
         car.gear = gear as i32;
+        // Set down on its springs as they would carry the road's curve there.
+        let (grade, bank) = segment.slope_at(at.along);
+        let level = (p.mass + car.fuel) * G * grade.cos() * bank.cos();
+        let road_lift = speed * speed * segment.z_curvature_at(at.along);
+        car.heave = Heave::settled(p, p.mass + car.fuel, [level * p.front_weight, level * (1.0 - p.front_weight)], road_lift);
         car
     }
 
@@ -783,6 +839,12 @@ impl Car {
     /// Height of the CG above the road (SCR `z`), m.
     pub fn z(&self) -> f64 {
         self.params.gc_height + (self.ride[0] + self.ride[1]) / 2.0
+    }
+
+    /// The body's vertical speed on its springs over the road's vertical
+    /// curve, m/s (SCR `speedZ` adds the road's own rise).
+    pub fn heave_speed(&self) -> f64 {
+        self.heave.body_speed()
     }
 
     /// Wheel spin rates in SCR order FR, FL, RR, RL, rad/s.
@@ -950,16 +1012,21 @@ impl Car {
         };
         let downhill = [g_along * ch - g_left * sh, g_along * sh + g_left * ch];
 
-        // Loads: static weight, fuel, downforce, quasi-static transfer. A
-        // car held to the road's vertical curve presses into a dip and goes
-        // light over a crest by m v^2 d2z/ds2 (TORCS's body rides its
-        // springs over the profile; over e-track-2's crest at 1,880 m at
-        // 150 km/h that is 0.98 g: the car keeps little but its downforce,
-        // and TORCS's car runs wide there).
+        // Loads: static weight, fuel, downforce, quasi-static transfer, and
+        // the road's vertical curve through the body's springs. A car held
+        // to the curve presses into a dip and goes light over a crest by up
+        // to m v^2 d2z/ds2 (over e-track-2's crest at 1,880 m at 150 km/h
+        // that is 0.98 g: the car keeps little but its downforce, and
+        // TORCS's car runs wide there); its body takes it on its springs,
+        // with their lag and overshoot, and rises over the crest on them
+        // (RESULTS section 17).
         let m = p.mass + self.fuel;
         let v_along = self.vel[0] * ch + self.vel[1] * sh;
-        let weight = (m * G * grade.cos() * bank.cos() + m * v_along * v_along * seg.z_curvature_at(self.track_pos.along)).max(0.0);
-        let static_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
+        let weight = (m * G * grade.cos() * bank.cos()).max(0.0);
+        let level_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
+        let road_lift = v_along * v_along * seg.z_curvature_at(self.track_pos.along);
+        let curve = self.heave.step(p, m, level_axle, road_lift);
+        let static_axle = [level_axle[0] + curve[0], level_axle[1] + curve[1]];
         // No more load moves than the axle it leaves carries: beyond that the
         // car would tip over, and the extra load feeds the tyre forces that
         // caused it (an instability a tall or light car reaches).
@@ -973,9 +1040,10 @@ impl Car {
             // Lateral force to the left loads the right wheels.
             fz[2 * axle] = (axle_load / 2.0 - lat).max(0.0);
             fz[2 * axle + 1] = (axle_load / 2.0 + lat).max(0.0);
-            // Quasi-static heave from the extra load over the static weight.
-            let extra = (axle_load - static_axle[axle] * p.mass / m) / 2.0;
-            self.ride[axle] = (p.ride_height[axle] - extra / p.wheel_rate).clamp(0.01, 0.3);
+            // Quasi-static heave from the extra load over the static weight,
+            // and the springs' own over the road's curve.
+            let extra = (axle_load - curve[axle] - level_axle[axle] * p.mass / m) / 2.0;
+            self.ride[axle] = (p.ride_height[axle] - extra / p.wheel_rate - self.heave.compression[axle]).clamp(0.01, 0.3);
         }
         // Road bumps (rttrack.cpp, susp.cpp): the wheel follows the road
         // while the body, far slower, does not, so a bump loads its spring and

@@ -372,10 +372,10 @@ impl Session {
         s.rpm = (car.engine * 10.0) as f32;
         s.speed_x = (v[0] * 3.6) as f32;
         s.speed_y = (v[1] * 3.6) as f32;
-        // The car riding the road: its velocity up the road's slope (the
-        // springs' own heave aside).
+        // The car riding the road: its velocity up the road's slope, and its
+        // body's on its springs.
         let [gx, gy] = seg.height_gradient_at(car.track_pos.along);
-        s.speed_z = ((car.vel[0] * gx + car.vel[1] * gy) * 3.6) as f32;
+        s.speed_z = ((car.vel[0] * gx + car.vel[1] * gy + car.heave_speed()) * 3.6) as f32;
         s.track_pos = track_pos as f32;
         let spin = car.wheel_spin_scr();
         s.wheel_spin_vel = spin.map(|w| w as f32);

@@ -64,13 +64,15 @@ fn a_car_rolling_uphill_slows_sooner_than_downhill() {
 
 /// A car's summed wheel loads over the last physics step of the first tick
 /// after it is set down rolling at `kmh` at `dist` m of `track`, and the
-/// road's vertical curvature where that tick leaves it.
+/// road's vertical curvature where it was set down (its springs settled
+/// on it there, and follow the road's curve with a lag).
 fn loads_at(track: &Arc<Track>, dist: f64, kmh: f64) -> (f64, f64) {
     let mut s = Session::new(SessionConfig::new(track.clone()));
     s.reset_rolling(0, dist, 0.0, kmh / 3.6);
+    let set_down = s.cars()[0].track_pos;
     s.step(&runtime::Action { gear: 4, ..runtime::Action::default() });
     let car = &s.cars()[0];
-    (car.wheels.iter().map(|w| w.load).sum(), track.segments[car.track_pos.segment].z_curvature_at(car.track_pos.along))
+    (car.wheels.iter().map(|w| w.load).sum(), track.segments[set_down.segment].z_curvature_at(set_down.along))
 }
 
 #[test]
@@ -87,14 +89,15 @@ fn a_crest_lightens_the_car_and_a_dip_presses_it_down() {
     let (weight, _) = loads_at(&flat, 100.0, 10.0);
     let (crawl, _) = loads_at(&hilly, 1882.0, 10.0);
     assert!((crawl / weight - 1.0).abs() < 0.02, "crawling over the crest {crawl:.0} N, on the level {weight:.0} N");
-    // At speed the crest takes m v^2 |d2z/ds2| off (here all but the
-    // downforce) and the dip adds it.
+    // At speed, on springs settled to the road's curve, the crest takes
+    // m v^2 |d2z/ds2| off (here all but the downforce) and the dip adds it
+    // (and a little ground effect: the body sits lower on its springs).
     let (over_the_crest, crest) = loads_at(&hilly, 1882.0, kmh);
     assert!(crest < -0.005, "the crest's curvature {crest}");
     assert!(over_the_crest < level - 0.9 * weight, "over the crest {over_the_crest:.0} N, on the level {level:.0} N (weight {weight:.0} N)");
     let (in_the_dip, dip) = loads_at(&hilly, 1953.0, kmh);
     let expected = weight * (kmh / 3.6f64).powi(2) / 9.81 * dip;
-    assert!(dip > 0.001 && ((in_the_dip - level) / expected - 1.0).abs() < 0.05, "in the dip {in_the_dip:.0} N, on the level {level:.0} N: {expected:.0} N more expected");
+    assert!(dip > 0.001 && ((in_the_dip - level) / expected - 1.0).abs() < 0.10, "in the dip {in_the_dip:.0} N, on the level {level:.0} N: {expected:.0} N more expected");
 }
 
 #[test]
@@ -120,4 +123,42 @@ fn the_car_reports_its_speed_up_the_slope_as_torcs_does() {
     let mut s = Session::new(SessionConfig::new(flat));
     s.reset_rolling(0, 100.0, 0.0, 100.0 / 3.6);
     assert_eq!(s.step(&runtime::Action { gear: 3, ..runtime::Action::default() }).speed_z, 0.0);
+}
+
+#[test]
+fn the_body_rides_its_springs_over_a_crest() {
+    // TORCS's car rises on its springs over e-track-2's crest at 145 km/h
+    // (SCR `z` 0.33 to 0.38 m), and its wheels unload as the springs let
+    // them, not at once: where the road's curve steps (its profile's
+    // sub-segments), the load follows over the next ticks.
+    let hilly = Arc::new(Track::load("e-track-2").unwrap());
+    let mut s = Session::new(SessionConfig::new(hilly.clone()));
+    s.reset_rolling(0, 1840.0, 0.0, 150.0 / 3.6);
+    let (mut lowest, mut highest) = (f32::MAX, f32::MIN);
+    let mut last: Option<(f64, f64)> = None;
+    let mut steps = 0;
+    for _ in 0..60 {
+        let sensors = s.step(&runtime::Action { gear: 4, accel: 0.5, ..runtime::Action::default() });
+        let car = &s.cars()[0];
+        let load: f64 = car.wheels.iter().map(|w| w.load).sum();
+        let v = sensors.speed_x as f64 / 3.6;
+        let curve = (car.params.mass + car.fuel) * v * v * hilly.segments[car.track_pos.segment].z_curvature_at(car.track_pos.along);
+        if let Some((last_load, last_curve)) = last {
+            if (curve - last_curve).abs() > 1000.0 {
+                steps += 1;
+                assert!(
+                    (load - last_load).abs() < 0.5 * (curve - last_curve).abs(),
+                    "at {:.1} m the curve's load stepped by {:.0} N and the wheels' by {:.0} N in one tick",
+                    sensors.dist_from_start,
+                    curve - last_curve,
+                    load - last_load
+                );
+            }
+        }
+        last = Some((load, curve));
+        lowest = lowest.min(sensors.z);
+        highest = highest.max(sensors.z);
+    }
+    assert!(steps >= 5, "the crest's curve stepped {steps} times");
+    assert!(highest - lowest > 0.03, "the body rose from {lowest:.3} to {highest:.3} m over the crest");
 }
