@@ -55,6 +55,9 @@ const RELEASE_ACCEL: f64 = 0.1;
 /// traction-control client closest (RESULTS section 10).
 const BODY_SETTLING: f64 = 1.0;
 
+/// TORCS's damage factor of the SCR car's skill level (`simDammageFactor`).
+const SKILL_DAMAGE: f64 = 0.8;
+
 /// Everything the dynamics need to know about a car.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CarParams {
@@ -654,6 +657,25 @@ impl Heave {
         load
     }
 
+    /// The body's floor on the road under `axle` (collide.cpp
+    /// SimCarCollideZ: a wheel whose ride height is gone): each wheel's
+    /// road takes its `rebound` share of the body's speed into it; returns
+    /// the damage that does. TORCS's cars take it landing from a jump or
+    /// bottoming out in a dip (g-track-3's at 771 m: +19 at 13 km/h down).
+    fn bottom_out(&mut self, axle: usize, roads: [&Surface; 2]) -> f64 {
+        let mut damage = 0.0;
+        for road in roads {
+            let into = self.rate[axle];
+            if into > 0.0 {
+                let taken = into * road.rebound;
+                self.rate[axle] -= taken;
+                // TORCS counts whole points per wheel and step.
+                damage += (road.damage * taken * SKILL_DAMAGE).floor();
+            }
+        }
+        damage
+    }
+
     /// At rest under a steady `road_lift`.
     fn settled(p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> Heave {
         let mut compression = [0.0; 2];
@@ -1043,7 +1065,11 @@ impl Car {
             // Quasi-static heave from the extra load over the static weight,
             // and the springs' own over the road's curve.
             let extra = (axle_load - curve[axle] - level_axle[axle] * p.mass / m) / 2.0;
-            self.ride[axle] = (p.ride_height[axle] - extra / p.wheel_rate - self.heave.compression[axle]).clamp(0.01, 0.3);
+            let ride = p.ride_height[axle] - extra / p.wheel_rate - self.heave.compression[axle];
+            if ride <= 0.0 {
+                self.damage += self.heave.bottom_out(axle, [&contacts[2 * axle].surface, &contacts[2 * axle + 1].surface]);
+            }
+            self.ride[axle] = ride.clamp(0.01, 0.3);
         }
         // Road bumps (rttrack.cpp, susp.cpp): the wheel follows the road
         // while the body, far slower, does not, so a bump loads its spring and
@@ -1228,7 +1254,7 @@ impl Car {
             self.vel[1] -= n[1] * taken;
             self.yaw_rate = (self.yaw_rate - (n[0] * r[0] + n[1] * r[1]) * taken / 10.0).clamp(-6.0, 6.0);
             if into < 0.0 {
-                self.damage += barrier.damage * (0.5 * hit * hit + 0.005 * (1.0 - cos_a).abs() * speed) * 0.8;
+                self.damage += barrier.damage * (0.5 * hit * hit + 0.005 * (1.0 - cos_a).abs() * speed) * SKILL_DAMAGE;
                 self.vel[0] -= n[0] * into * barrier.rebound;
                 self.vel[1] -= n[1] * into * barrier.rebound;
             }

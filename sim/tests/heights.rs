@@ -162,3 +162,28 @@ fn the_body_rides_its_springs_over_a_crest() {
     assert!(steps >= 5, "the crest's curve stepped {steps} times");
     assert!(highest - lowest > 0.03, "the body rose from {lowest:.3} to {highest:.3} m over the crest");
 }
+
+#[test]
+fn a_car_landing_on_its_floor_is_damaged_as_in_torcs() {
+    // g-track-3 throws a car at 150 km/h into the air at 760 m; TORCS's
+    // lands at 771 m with its floor on the road (collide.cpp
+    // SimCarCollideZ) and takes 19 points of damage. Driven over slowly,
+    // the crest does nothing.
+    let track = Arc::new(Track::load("g-track-3").unwrap());
+    let damage_over_the_crest = |kmh: f64| {
+        let mut s = Session::new(SessionConfig::new(track.clone()));
+        let mut sensors = s.reset_rolling(0, 700.0, 0.0, kmh / 3.6);
+        let mut airborne = false;
+        while sensors.dist_from_start < 800.0 {
+            // Held on the centre line, at about the speed it started at.
+            let steer = (sensors.angle - 0.5 * sensors.track_pos) / 0.37;
+            let accel = if (sensors.speed_x as f64) < kmh { 0.6 } else { 0.2 };
+            sensors = s.step(&runtime::Action { steer, accel, gear: if kmh > 100.0 { 4 } else { 2 }, ..runtime::Action::default() });
+            airborne |= sensors.z > 0.45;
+        }
+        (sensors.damage, airborne)
+    };
+    let (fast, flew) = damage_over_the_crest(150.0);
+    assert!(flew && (10.0..=60.0).contains(&fast), "at 150 km/h: damage {fast}, in the air {flew}");
+    assert_eq!(damage_over_the_crest(60.0), (0.0, false), "at 60 km/h");
+}
