@@ -12,6 +12,11 @@ tracks; a model clean on every track is the pick. The default tracks are
 the generalist's 14 training tracks: the held-out ones are never used to
 choose (README, "Racing against TORCS's robots").
 
+With --torcs (race_table.py's Markdown of the same models in TORCS, by
+name: `--runs 1 --grid front --opponents none --no-sim`), it also counts
+the drives where the simulator says what TORCS does, clean or not: how far
+the rule can trust the simulator (docs/RESULTS.md section 17).
+
 Markdown goes to stdout (and --out), progress to stderr.
 """
 
@@ -40,6 +45,39 @@ def clean(r):
     return r["off_track_ticks"] == 0 and r["damage"] == 0 and r["laps"] == LAPS
 
 
+def torcs_clean(paths):
+    """{(policy, track): clean} from race_table.py's Markdown tables."""
+    found = {}
+    for path in paths:
+        with open(path) as f:
+            for line in f:
+                cells = [c.strip() for c in line.strip().strip("|").split("|")]
+                # | track | policy | TORCS best lap | spread | clean in TORCS | ...
+                if len(cells) > 4 and cells[4] in ("yes", "no"):
+                    found[(cells[1], cells[0])] = cells[4] == "yes"
+    return found
+
+
+def agreement(rows, tracks, torcs):
+    """Markdown lines: per model, the drives where the simulator's clean or
+    not is TORCS's, and the tracks where it is not."""
+    lines = ["", "Clean in the simulator against clean in TORCS (+: clean in the simulator only, -: in TORCS only):",
+             "", "| policy | clean in the simulator | clean in TORCS | agree | differ |", "|---|---|---|---|---|"]
+    agree = total = 0
+    for name, _, _, results in sorted(rows):
+        pairs = [(t, clean(r), torcs[(name, t)]) for t, r in zip(tracks, results) if (name, t) in torcs]
+        if not pairs:
+            continue
+        same = sum(sim == real for _, sim, real in pairs)
+        differ = " ".join(t + ("+" if sim else "-") for t, sim, real in pairs if sim != real)
+        lines.append(f"| {name} | {sum(sim for _, sim, _ in pairs)} | {sum(real for _, _, real in pairs)} | "
+                     f"{same} of {len(pairs)} | {differ} |")
+        agree += same
+        total += len(pairs)
+    lines += ["", f"The simulator agrees with TORCS on {agree} of {total} drives."]
+    return lines
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", action="append", default=[], metavar="NAME=FILE", help="a model (repeatable)")
@@ -47,8 +85,11 @@ def main():
                    help="also every DIR/*.model, named DIR's last folder/FILE (repeatable)")
     p.add_argument("--tracks", default=TRAINING_TRACKS, help="comma-separated tracks (default: the 14 training tracks)")
     p.add_argument("--brake-floor", type=float, help="trainer eval's --brake-floor (default: the bot's)")
+    p.add_argument("--torcs", action="append", default=[], metavar="MD",
+                   help="race_table.py's Markdown of these models in TORCS: also count where the simulator agrees (repeatable)")
     p.add_argument("--out", help="also write the Markdown here")
     a = p.parse_args()
+    torcs = torcs_clean(a.torcs)
     models = named_models("sim_tour", a.model, a.models_from, tag_folders=True)
     tracks = a.tracks.split(",")
     env = build(["trainer"])
@@ -83,6 +124,8 @@ def main():
         lines += ["", f"The pick: {rows[0][0]} (clean on all {len(tracks)}, {rows[0][2]:.2f} s)."]
     else:
         lines += ["", "No policy is clean on every track."]
+    if torcs:
+        lines += agreement(rows, tracks, torcs)
     md = "\n".join(lines) + "\n"
     sys.stdout.write(md)
     if a.out:

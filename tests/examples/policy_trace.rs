@@ -52,8 +52,38 @@ fn main() {
         );
     }
 
+    for (name, stream) in [("TORCS", &real), ("simulator", &ours)] {
+        print_damage(name, stream);
+    }
     if let Some((from, to)) = window {
         print_ticks(&lap_ticks(&real, lap), &lap_ticks(&ours, lap), from, to);
+    }
+}
+
+/// Every tick on which the car took damage: where, how much, and what it
+/// was doing (a barrier far off the centre line, or the body bottoming out
+/// on its springs in a dip: TORCS damages both).
+fn print_damage(name: &str, stream: &[(Sensors, Action)]) {
+    let (mut last, mut shown) = (0.0, 0);
+    for (s, _) in stream {
+        if s.damage > last && shown == 12 {
+            println!("{name}: more damage after this, not shown");
+            shown += 1;
+        }
+        if s.damage > last && shown < 12 {
+            shown += 1;
+            println!(
+                "{name} damage +{:.0} at {:.1} m (lap time {:.2} s): {:.1} km/h, trackPos {:+.3}, z {:.3} m, vertical {:+.1} km/h",
+                s.damage - last,
+                s.dist_from_start,
+                s.cur_lap_time,
+                s.speed_x,
+                s.track_pos,
+                s.z,
+                s.speed_z
+            );
+        }
+        last = s.damage;
     }
 }
 
