@@ -103,6 +103,12 @@ pub struct Rules {
     /// What the policy observes (runs before it existed: ObsSpec v1).
     #[serde(default, with = "obs_spec_version")]
     pub obs_spec: ObsSpec,
+    /// A tick on which the car takes damage ends the episode as a crash
+    /// (the crash penalty): a barrier touched, or its floor landing on the
+    /// road, which the rule and TORCS count against a policy (runs before
+    /// it existed: off).
+    #[serde(default)]
+    pub damage_ends: bool,
 }
 
 /// An [`ObsSpec`] in configs and checkpoints: its model-file version.
@@ -164,6 +170,7 @@ impl Rules {
             centre_weight: 1.0,
             gearbox: Gearbox::CurrentGearRpm,
             obs_spec: ObsSpec::V1,
+            damage_ends: false,
         };
 }
 
@@ -223,6 +230,8 @@ struct Episode {
     last_lap_clock: f32,
     /// `distRaced` of the previous tick (the progress reward).
     last_dist_raced: f32,
+    /// `damage` of the previous tick.
+    last_damage: f32,
 }
 
 /// The observation of `s` under `rules`' spec, reading `curvature` ahead
@@ -235,7 +244,7 @@ fn observe(rules: &Rules, s: &Sensors, curvature: &[f32]) -> Obs {
 impl Episode {
     /// An episode that starts from the sensors `start`.
     fn new(rules: Rules, start: &Sensors) -> Episode {
-        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0, last_dist_raced: start.dist_raced }
+        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0, last_dist_raced: start.dist_raced, last_damage: start.damage }
     }
 
     /// Judges the sensors after a step and builds its [`Step`], observing
@@ -263,7 +272,9 @@ impl Episode {
             0 => self.ticks > 100 && s.speed_x < 5.0,
             n => self.slow_ticks >= n,
         };
-        let terminated = s.track_pos.abs() > self.rules.edge || s.angle.cos() < 0.0 || stalled;
+        let damaged = self.rules.damage_ends && s.damage > self.last_damage;
+        self.last_damage = s.damage;
+        let terminated = s.track_pos.abs() > self.rules.edge || s.angle.cos() < 0.0 || stalled || damaged;
         (terminated, !terminated && self.ticks >= self.rules.max_ticks)
     }
 }

@@ -225,6 +225,12 @@ struct TrainArgs {
     /// file: the bot then needs --track; runtime/src/obs.rs)
     #[arg(long, default_value = "1", value_parser = obs_spec)]
     obs_spec: runtime::obs::ObsSpec,
+    /// A tick on which the car takes damage (a barrier, or its floor
+    /// landing on the road) ends the training episode as a crash, with
+    /// --crash-penalty (off: damage goes unnoticed in training;
+    /// docs/RESULTS.md section 17)
+    #[arg(long)]
+    damage_ends_episode: bool,
     /// Discount per decision (0.995 per 2-tick decision looks as far ahead,
     /// about 8 s, as 0.99 per 4 ticks; DDPG-Keras-Torcs: 0.99 per tick).
     #[arg(long, default_value_t = 0.995)]
@@ -539,6 +545,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         centre_weight: a.centre_weight,
         gearbox: a.gearbox,
         obs_spec: a.obs_spec,
+        damage_ends: a.damage_ends_episode,
         command: command_line(),
     }
 }

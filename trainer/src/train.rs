@@ -159,6 +159,10 @@ pub struct TrainConfig {
     /// before it existed: ObsSpec v1).
     #[serde(default, with = "env::obs_spec_version")]
     pub obs_spec: ObsSpec,
+    /// Damage ends a training episode as a crash (`env::Rules::damage_ends`;
+    /// runs before it existed: off).
+    #[serde(default)]
+    pub damage_ends: bool,
     /// The command line that started the run (the model file's
     /// provenance; empty when a program built the config).
     #[serde(default)]
@@ -195,6 +199,7 @@ impl TrainConfig {
             centre_weight: self.centre_weight,
             gearbox: self.gearbox,
             obs_spec: self.obs_spec,
+            damage_ends: self.damage_ends,
         }
     }
 

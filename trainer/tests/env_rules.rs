@@ -280,3 +280,24 @@ fn the_curvature_ahead_leads_the_steering_through_the_corners() {
     let r = cov / (vx * vy).sqrt();
     assert!(r > 0.5, "curvature ahead and steering there correlate by {r:.3}");
 }
+
+#[test]
+fn damage_ends_the_episode_only_when_the_rules_say_so() {
+    // Nothing ends the drive but damage: the car, steered off the oval at
+    // full throttle, meets the barrier beyond its edge.
+    let drive = |damage_ends| {
+        let mut env = env(Rules { edge: 1e6, stall_ticks: 100_000, crash_penalty: 500.0, damage_ends, ..Rules::DDPG_KERAS_TORCS });
+        (1..3000u32)
+            .find_map(|tick| {
+                let s = env.step([0.3, 1.0, 0.0]).unwrap();
+                (s.terminated || s.sensors.damage > 0.0).then_some((tick, s))
+            })
+            .expect("the barrier damages the car")
+    };
+    let (tick, ended) = drive(true);
+    assert!(ended.terminated && ended.sensors.damage > 0.0, "tick {tick}: {:?}", ended.sensors.damage);
+    assert_eq!(ended.reward, reward(&ended.sensors) - 500.0);
+    let (same_tick, first_damage) = drive(false);
+    assert_eq!(same_tick, tick, "the same drive");
+    assert!(!first_damage.terminated && first_damage.reward == reward(&first_damage.sensors), "without the rule damage goes on");
+}

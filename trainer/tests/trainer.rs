@@ -74,6 +74,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         centre_weight: 1.0,
         gearbox: export::Gearbox::CurrentGearRpm,
         obs_spec: ObsSpec::V1,
+        damage_ends: false,
         command: String::new(),
     }
 }
