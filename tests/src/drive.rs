@@ -12,9 +12,9 @@ use crate::torcs;
 pub type Stream = Vec<(Sensors, Action)>;
 
 /// `act` drives `laps` laps of `track` in real TORCS, through the project's
-/// robot on `port` (`make torcs` first).
+/// robot on `port` (`make torcs` first), in lockstep.
 pub fn in_torcs(track: &str, laps: u32, port: u16, mut act: impl FnMut(&Sensors) -> Action) -> Stream {
-    let race = torcs::race_for_client(track, laps, port);
+    let race = torcs::race_in_lockstep(track, laps, port);
     let mut stream = Vec::new();
     torcs::record(port, |s| {
         let a = act(s);

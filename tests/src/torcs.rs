@@ -43,6 +43,16 @@ pub fn race_for_client(track: &str, laps: u32, port: u16) -> std::thread::JoinHa
     std::thread::spawn(move || race(&["--track", &track, "--laps", &laps, "--port", &port, "--no-bot", "--json"]))
 }
 
+/// [`race_for_client`] with the robot waiting up to a second for each
+/// answer (`--timeout-us`), where TORCS waits 10 ms and then goes on with
+/// the last action: a drive compared with the simulator's tick for tick
+/// stays in lockstep on a loaded machine too (on an idle one nothing
+/// times out and the laps are the same to the millisecond).
+pub fn race_in_lockstep(track: &str, laps: u32, port: u16) -> std::thread::JoinHandle<Output> {
+    let (track, laps, port) = (track.to_string(), laps.to_string(), port.to_string());
+    std::thread::spawn(move || race(&["--track", &track, "--laps", &laps, "--port", &port, "--no-bot", "--json", "--timeout-us", "1000000"]))
+}
+
 /// Drives with `act` until `***shutdown***`, returning every sensor
 /// datagram as received (NUL included).
 pub fn record(port: u16, mut act: impl FnMut(&runtime::Sensors) -> runtime::Action) -> Vec<Vec<u8>> {
