@@ -39,8 +39,7 @@ pub fn race(args: &[&str]) -> Output {
 /// A race on `port` for a client of the test's own: `torcs/race --no-bot`
 /// in a thread, its JSON output when it ends.
 pub fn race_for_client(track: &str, laps: u32, port: u16) -> std::thread::JoinHandle<Output> {
-    let (track, laps, port) = (track.to_string(), laps.to_string(), port.to_string());
-    std::thread::spawn(move || race(&["--track", &track, "--laps", &laps, "--port", &port, "--no-bot", "--json"]))
+    race_in_thread(track, laps, port, &[])
 }
 
 /// [`race_for_client`] with the robot waiting up to a second for each
@@ -49,8 +48,16 @@ pub fn race_for_client(track: &str, laps: u32, port: u16) -> std::thread::JoinHa
 /// stays in lockstep on a loaded machine too (on an idle one nothing
 /// times out and the laps are the same to the millisecond).
 pub fn race_in_lockstep(track: &str, laps: u32, port: u16) -> std::thread::JoinHandle<Output> {
-    let (track, laps, port) = (track.to_string(), laps.to_string(), port.to_string());
-    std::thread::spawn(move || race(&["--track", &track, "--laps", &laps, "--port", &port, "--no-bot", "--json", "--timeout-us", "1000000"]))
+    race_in_thread(track, laps, port, &["--timeout-us", "1000000"])
+}
+
+fn race_in_thread(track: &str, laps: u32, port: u16, extra: &[&'static str]) -> std::thread::JoinHandle<Output> {
+    let (track, laps, port, extra) = (track.to_string(), laps.to_string(), port.to_string(), extra.to_vec());
+    std::thread::spawn(move || {
+        let mut args = vec!["--track", &track, "--laps", &laps, "--port", &port, "--no-bot", "--json"];
+        args.extend(extra);
+        race(&args)
+    })
 }
 
 /// Drives with `act` until `***shutdown***`, returning every sensor
