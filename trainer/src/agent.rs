@@ -85,6 +85,12 @@ pub struct AgentConfig {
     /// 29); not saved: the training config's `obs_spec` sets it.
     #[serde(skip, default = "v1_obs_dim")]
     pub obs_dim: usize,
+    /// The critic's (and f^grad's) state input: `obs_dim`, or wider when
+    /// the critic also reads what the policy does not (the training
+    /// config's `critic_sees_road`); the policy reads the first `obs_dim`
+    /// of its floats. Not saved either.
+    #[serde(skip, default = "v1_obs_dim")]
+    pub critic_obs_dim: usize,
 }
 
 fn v1_obs_dim() -> usize {
@@ -136,6 +142,7 @@ impl Default for AgentConfig {
             grad_fit_steps: 1,
             grad_normalise: false,
             obs_dim: OBS_DIM,
+            critic_obs_dim: OBS_DIM,
         }
     }
 }
@@ -203,11 +210,23 @@ pub fn actor(config: &AgentConfig, device: Device) -> Mlp {
     actor
 }
 
+/// The actor's actions on a batch of states that may be wider than what it
+/// reads (a critic that sees more: `AgentConfig::critic_obs_dim`): the
+/// policy reads the first `actor.inputs()` features.
+pub fn policy(actor: &Mlp, obs: &Tensor) -> Tensor {
+    let inputs = actor.inputs() as i64;
+    if obs.size()[1] == inputs {
+        actor.forward(obs)
+    } else {
+        actor.forward(&obs.narrow(1, 0, inputs))
+    }
+}
+
 /// A critic `Q(s, a)` on the concatenated state and action. (DDPG-Keras-Torcs
 /// sums a state branch and an action branch; a plain MLP on the
 /// concatenation has the same capacity and is what the model file stores.)
 pub fn critic(config: &AgentConfig, device: Device) -> Mlp {
-    Mlp::new(&widths(config.obs_dim + ACTION_DIM, &config.hidden, 1), Activation::Identity, device)
+    Mlp::new(&widths(config.critic_obs_dim + ACTION_DIM, &config.hidden, 1), Activation::Identity, device)
 }
 
 /// `[s, a]` along the feature axis.
@@ -249,7 +268,7 @@ impl TargetSmoothing {
     /// The target actor's actions at `next_obs`, smoothed, within bounds.
     pub fn next_actions(&mut self, actor_target: &Mlp, next_obs: &Tensor) -> Tensor {
         tch::no_grad(|| {
-            let a = actor_target.forward(next_obs);
+            let a = policy(actor_target, next_obs);
             let shape = a.size();
             let normals: Vec<f32> = (0..shape[0] * shape[1]).map(|_| self.rng.gauss(0.0, 1.0) as f32).collect();
             let normals = Tensor::from_slice(&normals).view([shape[0], shape[1]]).to_device(a.device());
@@ -273,7 +292,7 @@ impl TargetSmoothing {
 pub fn next_actions(smoothing: &mut Option<TargetSmoothing>, actor_target: &Mlp, next_obs: &Tensor) -> Tensor {
     match smoothing {
         Some(s) => s.next_actions(actor_target, next_obs),
-        None => tch::no_grad(|| actor_target.forward(next_obs)),
+        None => tch::no_grad(|| policy(actor_target, next_obs)),
     }
 }
 
@@ -391,7 +410,7 @@ impl Critic {
 /// only when `step`; returns the actor's loss, `-mean Q`.
 pub fn actor_step_through(actor: &Mlp, opt: &mut Adam, critic: &Mlp, batch: &Batch, step: bool) -> f64 {
     let loss = critic.frozen(|| {
-        let a = actor.forward(&batch.obs);
+        let a = policy(actor, &batch.obs);
         let loss = -critic.forward(&state_action(&batch.obs, &a)).mean(Kind::Float);
         if step {
             opt.minimize(&actor.parameters(), &loss);

@@ -225,6 +225,12 @@ struct TrainArgs {
     /// file: the bot then needs --track; runtime/src/obs.rs)
     #[arg(long, default_value = "1", value_parser = obs_spec)]
     obs_spec: runtime::obs::ObsSpec,
+    /// The critic (and OPGD's f^grad) also read the road's curvature
+    /// ahead (ObsSpec v2's extra inputs) while the policy and the model
+    /// file keep --obs-spec: an asymmetric actor-critic, so the bot needs
+    /// no track file (the model file then holds the policy alone)
+    #[arg(long)]
+    critic_sees_road: bool,
     /// A tick on which the car takes damage (a barrier, or its floor
     /// landing on the road) ends the training episode as a crash, with
     /// --crash-penalty (off: damage goes unnoticed in training;
@@ -545,6 +551,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         centre_weight: a.centre_weight,
         gearbox: a.gearbox,
         obs_spec: a.obs_spec,
+        critic_sees_road: a.critic_sees_road,
         damage_ends: a.damage_ends_episode,
         command: command_line(),
     }

@@ -115,7 +115,7 @@ impl Opgd {
         let mut first = None;
         let mut last = Losses::default();
         for _ in 0..updates {
-            let a = self.actor.forward(obs);
+            let a = agent::policy(&self.actor, obs);
             let mu = a.detach();
             let g_target = tch::no_grad(|| {
                 let (actions, qv) = q_table(obs, &mu, self.config.opgd_delta, &q);
@@ -155,7 +155,7 @@ impl Opgd {
     /// The critic's slopes at the policy's actions: the QTable's central
     /// differences at mu = pi(obs), and mu.
     pub fn critic_slopes(&self, obs: &Tensor) -> (Tensor, Tensor) {
-        let mu = tch::no_grad(|| self.actor.forward(obs));
+        let mu = tch::no_grad(|| agent::policy(&self.actor, obs));
         (self.slopes_at(obs, &mu), mu)
     }
 
@@ -238,7 +238,7 @@ impl Opgd {
 
 /// A fresh f_grad: `[s, a]` in, dQ/da out, a linear head.
 fn grad_net(config: &AgentConfig, device: Device) -> Mlp {
-    Mlp::new(&agent::widths(config.obs_dim + ACTION_DIM, &config.hidden, ACTION_DIM), Activation::Identity, device)
+    Mlp::new(&agent::widths(config.critic_obs_dim + ACTION_DIM, &config.hidden, ACTION_DIM), Activation::Identity, device)
 }
 
 /// What [`Opgd::climb`] measured.
@@ -336,7 +336,7 @@ impl Agent for Opgd {
         let critic_loss = self.critic.step(batch, &next_a, gamma);
 
         // Line 4: the QTable at mu = pi(s), and f_grad fitted to it.
-        let a = self.actor.forward(&batch.obs);
+        let a = agent::policy(&self.actor, &batch.obs);
         let mu = a.detach();
         let g_target = self.slopes_at(&batch.obs, &mu);
         let grad_loss = self.fit_grad(&batch.obs, &mu, &g_target);

@@ -159,6 +159,12 @@ pub struct TrainConfig {
     /// before it existed: ObsSpec v1).
     #[serde(default, with = "env::obs_spec_version")]
     pub obs_spec: ObsSpec,
+    /// The critic (and OPGD's f^grad) also read the road's curvature ahead,
+    /// ObsSpec v2's extra inputs, while the policy and the model file keep
+    /// `obs_spec` (an asymmetric actor-critic: what the critic knows only
+    /// shapes the policy's training; runs before it existed: off).
+    #[serde(default)]
+    pub critic_sees_road: bool,
     /// Damage ends a training episode as a crash (`env::Rules::damage_ends`;
     /// runs before it existed: off).
     #[serde(default)]
@@ -198,8 +204,18 @@ impl TrainConfig {
             reward: self.reward,
             centre_weight: self.centre_weight,
             gearbox: self.gearbox,
-            obs_spec: self.obs_spec,
+            obs_spec: self.env_obs_spec(),
             damage_ends: self.damage_ends,
+        }
+    }
+
+    /// What the environment encodes: the critic's view, whose first
+    /// `obs_spec.dim()` floats are the policy's (v2 extends v1).
+    pub fn env_obs_spec(&self) -> ObsSpec {
+        if self.critic_sees_road {
+            ObsSpec::V2
+        } else {
+            self.obs_spec
         }
     }
 
@@ -334,7 +350,11 @@ pub fn read_evals(run: &Path) -> Result<Vec<EvalRow>> {
 
 /// Builds the agent a config asks for.
 pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>> {
-    let agent = crate::agent::AgentConfig { obs_dim: config.obs_spec.dim(), ..config.agent.clone() };
+    let agent = crate::agent::AgentConfig {
+        obs_dim: config.obs_spec.dim(),
+        critic_obs_dim: config.env_obs_spec().dim(),
+        ..config.agent.clone()
+    };
     Ok(match config.algo {
         Algo::Opgd => {
             let mut a = Opgd::new(agent, device);
@@ -378,6 +398,11 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
     };
     let mut networks = agent.export();
     networks[0] = crate::agent::policy_network(policy);
+    // A critic that read more than the policy cannot run beside it in the
+    // runtime (which feeds every network the policy's observation).
+    if config.env_obs_spec() != config.obs_spec {
+        networks.truncate(1);
+    }
     Ok(export::encode(&ModelFile { header, networks })?)
 }
 
@@ -472,13 +497,21 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     tch::manual_seed(config.seed as i64);
     let mut agent = make_agent(config, device)?;
     let mut average = PolicyAverage::new(agent.actor(), config.policy_average);
-    let mut replay = Replay::new(config.agent.buffer, config.obs_spec.dim());
+    let mut replay = Replay::new(config.agent.buffer, config.env_obs_spec().dim());
     let mut progress = Progress { rng: config.seed ^ 0xA11CE, episode_seed: config.seed, ..Progress::default() };
     let mut resumed = config.clone();
     if resume && out.join(CHECKPOINT).exists() {
         let (named, saved, saved_config) = load_checkpoint(out, device)?;
         if saved_config.algo != config.algo || saved_config.track != config.track || saved_config.seed != config.seed {
             bail!("{} was written by another run (algo, track or seed differ); use a new --out", out.display());
+        }
+        if saved_config.critic_sees_road != config.critic_sees_road {
+            bail!(
+                "{} was trained {} --critic-sees-road; resume it {} it (or train into a new --out)",
+                out.display(),
+                if saved_config.critic_sees_road { "with" } else { "without" },
+                if saved_config.critic_sees_road { "with" } else { "without" }
+            );
         }
         if saved_config.obs_spec != config.obs_spec {
             bail!(
@@ -539,7 +572,8 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     // not checkpointed: replaying the interrupted episode's actions restores
     // the simulator and these alike).
     let mut trace = EpisodeTrace::default();
-    let obs_dim = config.obs_spec.dim();
+    // The trace feeds the critic: its view of the state.
+    let obs_dim = config.env_obs_spec().dim();
     for a in progress.episode_actions.clone() {
         let step = env.step_for(a, repeat)?;
         trace.push(&obs[..obs_dim], &a, step.reward);

@@ -75,6 +75,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         gearbox: export::Gearbox::CurrentGearRpm,
         obs_spec: ObsSpec::V1,
         damage_ends: false,
+        critic_sees_road: false,
         command: String::new(),
     }
 }
@@ -286,6 +287,33 @@ fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spe
     assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V2, 2));
     assert_eq!(model.policy().inputs(), ObsSpec::V2.dim());
     // The evaluations drove it with the track's curvature.
+    let evals = std::fs::read_to_string(whole.join("evals.csv")).unwrap();
+    assert_eq!(evals.lines().count(), 3, "{evals}");
+}
+
+#[test]
+fn a_critic_that_reads_the_road_ahead_trains_a_v1_policy_and_resumes_exactly() {
+    tch::set_num_threads(1);
+    let (whole, split) = (run_dir("whole-asym"), run_dir("split-asym"));
+    // OPGD: its f^grad reads the critic's view too.
+    let config = |steps| TrainConfig { critic_sees_road: true, eval_every: 500, ..small(Algo::Opgd, steps) };
+    train(&config(1000), &whole, false, Device::Cpu, true).unwrap();
+    train(&config(500), &split, false, Device::Cpu, true).unwrap();
+    let plain = train(&small(Algo::Opgd, 1000), &split, true, Device::Cpu, true).unwrap_err().to_string();
+    assert!(plain.contains("with --critic-sees-road"), "{plain}");
+    train(&config(1000), &split, true, Device::Cpu, true).unwrap();
+    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
+    let bytes = read(&whole.join("policy.model"));
+    assert_eq!(bytes, read(&split.join("policy.model")));
+    // The policy and its file are v1; the critic and f^grad read v2's 39
+    // floats (and the action), so the file holds the policy alone.
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    assert_eq!((model.obs_spec(), model.policy().inputs()), (ObsSpec::V1, OBS_DIM));
+    assert!(model.q().is_none() && model.refinement().steps == 0);
+    let saved = trainer::train::read_checkpoint(&whole, Device::Cpu).unwrap();
+    let inputs = |name: &str| saved.named.iter().find(|(n, _)| n == name).map(|(_, t)| t.size()[1]).unwrap();
+    assert_eq!((inputs("actor.0.w"), inputs("critic.0.w"), inputs("grad.0.w")), (29, 42, 42));
     let evals = std::fs::read_to_string(whole.join("evals.csv")).unwrap();
     assert_eq!(evals.lines().count(), 3, "{evals}");
 }
