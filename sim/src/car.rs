@@ -473,6 +473,12 @@ impl CarSpec {
 }
 
 impl CarParams {
+    /// `total` (a mass or a load) split between the front and the rear
+    /// axle as the car's weight is.
+    fn by_axle(&self, total: f64) -> [f64; 2] {
+        [total * self.front_weight, total * (1.0 - self.front_weight)]
+    }
+
     /// car1-trb1, the SCR car, with no TORCS data needed.
     pub fn car1_trb1() -> CarParams {
         CarParams::from_spec(&CarSpec::car1_trb1())
@@ -646,12 +652,12 @@ impl Heave {
     fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> [f64; 2] {
         let b = p.bellcrank;
         let mut load = [0.0; 2];
+        let mass = p.by_axle(m);
         for axle in 0..2 {
-            let share = if axle == 0 { p.front_weight } else { 1.0 - p.front_weight };
             let springs = 2.0 * (p.wheel_rate * self.compression[axle] + b * damper_force(&p.dampers[axle], b * self.rate[axle]));
             // The wheels push on the road, never pull.
             load[axle] = springs.max(-level[axle]);
-            self.rate[axle] += (road_lift - load[axle] / (m * share)) * DT;
+            self.rate[axle] += (road_lift - load[axle] / mass[axle]) * DT;
             self.compression[axle] += self.rate[axle] * DT;
         }
         load
@@ -679,9 +685,9 @@ impl Heave {
     /// At rest under a steady `road_lift`.
     fn settled(p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> Heave {
         let mut compression = [0.0; 2];
+        let mass = p.by_axle(m);
         for (axle, c) in compression.iter_mut().enumerate() {
-            let share = if axle == 0 { p.front_weight } else { 1.0 - p.front_weight };
-            *c = (m * share * road_lift).max(-level[axle]) / (2.0 * p.wheel_rate);
+            *c = (mass[axle] * road_lift).max(-level[axle]) / (2.0 * p.wheel_rate);
         }
         Heave { compression, rate: [0.0; 2] }
     }
@@ -848,7 +854,7 @@ impl Car {
         let (grade, bank) = segment.slope_at(at.along);
         let level = (p.mass + car.fuel) * G * grade.cos() * bank.cos();
         let road_lift = speed * speed * segment.z_curvature_at(at.along);
-        car.heave = Heave::settled(p, p.mass + car.fuel, [level * p.front_weight, level * (1.0 - p.front_weight)], road_lift);
+        car.heave = Heave::settled(p, p.mass + car.fuel, p.by_axle(level), road_lift);
         car
     }
 
@@ -1045,7 +1051,7 @@ impl Car {
         let m = p.mass + self.fuel;
         let v_along = self.vel[0] * ch + self.vel[1] * sh;
         let weight = (m * G * grade.cos() * bank.cos()).max(0.0);
-        let level_axle = [weight * p.front_weight, weight * (1.0 - p.front_weight)];
+        let level_axle = p.by_axle(weight);
         let road_lift = v_along * v_along * seg.z_curvature_at(self.track_pos.along);
         let curve = self.heave.step(p, m, level_axle, road_lift);
         let static_axle = [level_axle[0] + curve[0], level_axle[1] + curve[1]];

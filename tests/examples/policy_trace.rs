@@ -9,8 +9,8 @@
 //!
 //! TRACK defaults to g-track-1; TORCS must be built (`make torcs`). With
 //! FROM and TO (metres from the start line) it also prints every TORCS tick
-//! of that lap between them beside the simulator's tick nearest in
-//! distance: where a car that the stretches show leaving the track starts
+//! of that lap between them beside the simulator's first tick that far
+//! along: where a car that the stretches show leaving the track starts
 //! to part from the other.
 
 use runtime::{obs::TrackProfile, Action, Driver, DriverConfig, Model, Sensors};
@@ -88,7 +88,7 @@ fn print_damage(name: &str, stream: &[(Sensors, Action)]) {
 }
 
 fn print_ticks(real: &[&(Sensors, Action)], ours: &[&(Sensors, Action)], from: f32, to: f32) {
-    println!("ticks of the lap at {from}-{to} m: m, km/h, lateral km/h, trackPos, angle, rpm, gear, steer, accel, brake, rear-front spin rad/s, z m, vertical km/h; TORCS | simulator (nearest in distance)");
+    println!("ticks of the lap at {from}-{to} m: m, km/h, lateral km/h, trackPos, angle, rpm, gear, steer, accel, brake, rear-front spin rad/s, z m, vertical km/h; TORCS | simulator (its first tick that far)");
     let row = |(s, a): &&(Sensors, Action)| {
         let [fr, fl, rr, rl] = s.wheel_spin_vel;
         format!(
@@ -98,7 +98,8 @@ fn print_ticks(real: &[&(Sensors, Action)], ours: &[&(Sensors, Action)], from: f
     };
     for tick in real.iter().filter(|(s, _)| (from..=to).contains(&s.dist_from_start)) {
         let d = tick.0.dist_from_start;
-        let nearest = ours.iter().min_by(|x, y| (x.0.dist_from_start - d).abs().total_cmp(&(y.0.dist_from_start - d).abs()));
-        println!("{} | {}", row(tick), nearest.map_or(String::new(), row));
+        // The first pass: a car that crashed and backs up passes again.
+        let first = ours.iter().find(|x| x.0.dist_from_start >= d);
+        println!("{} | {}", row(tick), first.map_or(String::new(), row));
     }
 }
