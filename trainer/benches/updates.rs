@@ -164,6 +164,7 @@ fn bench_model() -> (Vec<u8>, String) {
         gearbox: export::Gearbox::CurrentGearRpm,
         obs_spec: runtime::obs::ObsSpec::V1,
         damage_ends: false,
+        critic_sees_road: false,
         command: String::new(),
     };
     (trainer::train::model_file(&agent, agent.actor(), &config, 0, "bench").unwrap(), "a fresh OPGD agent".into())

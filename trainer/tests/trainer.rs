@@ -268,20 +268,29 @@ fn resume_continues_exactly() {
     assert_eq!(read(&whole.join("policy.model")), read(&split.join("policy.model")));
 }
 
-#[test]
-fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spec() {
+/// Trains `config(1000)` whole and as 500 steps resumed to 1000, after a
+/// resume with `other` settings that must be refused; asserts that both
+/// runs wrote the same metrics and model file. Returns the whole run's
+/// folder, its model file and the refusal.
+fn resumed_alike(name: &str, config: impl Fn(u64) -> TrainConfig, other: TrainConfig) -> (PathBuf, Vec<u8>, String) {
     tch::set_num_threads(1);
-    let (whole, split) = (run_dir("whole-v2"), run_dir("split-v2"));
-    let config = |steps| TrainConfig { obs_spec: ObsSpec::V2, eval_every: 500, ..small(Algo::Td3, steps) };
+    let (whole, split) = (run_dir(&format!("whole-{name}")), run_dir(&format!("split-{name}")));
     train(&config(1000), &whole, false, Device::Cpu, true).unwrap();
     train(&config(500), &split, false, Device::Cpu, true).unwrap();
-    // A run is resumed only with the spec it trained on.
-    let v1 = train(&small(Algo::Td3, 1000), &split, true, Device::Cpu, true).unwrap_err().to_string();
-    assert!(v1.contains("ObsSpec v2") && v1.contains("--obs-spec 2"), "{v1}");
+    let refused = train(&other, &split, true, Device::Cpu, true).unwrap_err().to_string();
     train(&config(1000), &split, true, Device::Cpu, true).unwrap();
     assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
     let bytes = read(&whole.join("policy.model"));
     assert_eq!(bytes, read(&split.join("policy.model")));
+    (whole, bytes, refused)
+}
+
+#[test]
+fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spec() {
+    let config = |steps| TrainConfig { obs_spec: ObsSpec::V2, eval_every: 500, ..small(Algo::Td3, steps) };
+    let (whole, bytes, v1) = resumed_alike("v2", config, small(Algo::Td3, 1000));
+    // A run is resumed only with the spec it trained on.
+    assert!(v1.contains("ObsSpec v2") && v1.contains("--obs-spec 2"), "{v1}");
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
     assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V2, 2));
@@ -293,18 +302,10 @@ fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spe
 
 #[test]
 fn a_critic_that_reads_the_road_ahead_trains_a_v1_policy_and_resumes_exactly() {
-    tch::set_num_threads(1);
-    let (whole, split) = (run_dir("whole-asym"), run_dir("split-asym"));
     // OPGD: its f^grad reads the critic's view too.
     let config = |steps| TrainConfig { critic_sees_road: true, eval_every: 500, ..small(Algo::Opgd, steps) };
-    train(&config(1000), &whole, false, Device::Cpu, true).unwrap();
-    train(&config(500), &split, false, Device::Cpu, true).unwrap();
-    let plain = train(&small(Algo::Opgd, 1000), &split, true, Device::Cpu, true).unwrap_err().to_string();
+    let (whole, bytes, plain) = resumed_alike("asym", config, small(Algo::Opgd, 1000));
     assert!(plain.contains("with --critic-sees-road"), "{plain}");
-    train(&config(1000), &split, true, Device::Cpu, true).unwrap();
-    assert_eq!(metrics_without_wall_time(&whole), metrics_without_wall_time(&split));
-    let bytes = read(&whole.join("policy.model"));
-    assert_eq!(bytes, read(&split.join("policy.model")));
     // The policy and its file are v1; the critic and f^grad read v2's 39
     // floats (and the action), so the file holds the policy alone.
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
