@@ -506,12 +506,8 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
             bail!("{} was written by another run (algo, track or seed differ); use a new --out", out.display());
         }
         if saved_config.critic_sees_road != config.critic_sees_road {
-            bail!(
-                "{} was trained {} --critic-sees-road; resume it {} it (or train into a new --out)",
-                out.display(),
-                if saved_config.critic_sees_road { "with" } else { "without" },
-                if saved_config.critic_sees_road { "with" } else { "without" }
-            );
+            let with = if saved_config.critic_sees_road { "with" } else { "without" };
+            bail!("{} was trained {with} --critic-sees-road; resume it {with} it (or train into a new --out)", out.display());
         }
         if saved_config.obs_spec != config.obs_spec {
             bail!(
