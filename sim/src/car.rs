@@ -10,17 +10,18 @@
 //! wait, drive is cut, the engine runs free); drag, wings and ride-height
 //! ground effect with a quasi-static heave, each wing's downforce and drag
 //! on the axles by its lever arms (car.cpp's pitch moments); quasi-static
-//! load transfer (longitudinal by CG height, lateral by roll centres); the
+//! lateral load transfer by the roll centres; the
 //! road's bumps (a surface's `roughness`) loading each wheel's spring and
 //! damper, their mean taken back as the body settles; brakes that lock;
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
 //! resistance and the yaw damping it gives; the road's grade and banking
-//! (weight by their cosines, gravity downhill); the body's heave on each
-//! axle's springs and dampers over the road's vertical curve (crests and
-//! dips); barrier collisions with damage.
-//! Dropped: the body's pitch and roll states and the wheels' mass (those
-//! loads are quasi-static); car-to-car SOLID contact (see `session` for the
-//! simple contact model).
+//! (weight by their cosines, gravity downhill); the body's heave and pitch
+//! on each axle's springs and dampers, over the road's vertical curve
+//! (crests and dips) and under the longitudinal load transfer (CG height);
+//! barrier collisions with damage.
+//! Dropped: the body's roll state and the wheels' mass (those loads are
+//! quasi-static); car-to-car SOLID contact (see `session` for the simple
+//! contact model).
 
 use std::{f64::consts::PI, ops::RangeInclusive};
 
@@ -632,9 +633,10 @@ pub struct Car {
     pub wheels: [WheelState; 4],
 }
 
-/// The body's heave on each axle's springs over the road's vertical curve:
-/// TORCS's body rides its springs, so a crest unloads the wheels with the
-/// lag and overshoot of the springs and dampers rather than at once.
+/// The body's heave and pitch on each axle's springs, over the road's
+/// vertical curve and under braking and acceleration: TORCS's body rides its
+/// springs, so a crest unloads the wheels, and a brake loads the front,
+/// with the lag and overshoot of the springs and dampers rather than at once.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Heave {
     /// Each axle's springs compressed beyond the level road's load, m:
@@ -647,9 +649,12 @@ struct Heave {
 impl Heave {
     /// One step under the road's upward acceleration under the car
     /// (`road_lift`, v^2 d2z/ds2), on a car of mass `m` whose axles carry
-    /// `level` on a level road: the load the springs and dampers add to
-    /// each axle.
-    fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], road_lift: f64) -> [f64; 2] {
+    /// `level` on a level road, while the tyres' longitudinal forces pitch
+    /// `transfer` newtons of load from the front axle to the rear: the load
+    /// the springs and dampers add to each axle. Each axle as a mass on its
+    /// own springs is TORCS's rigid body in pitch for car1-trb1 (its pitch
+    /// inertia, m (length^2 + height^2) / 12, is 1.04 times m a b).
+    fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], road_lift: f64, transfer: f64) -> [f64; 2] {
         let b = p.bellcrank;
         let mut load = [0.0; 2];
         let mass = p.by_axle(m);
@@ -657,7 +662,8 @@ impl Heave {
             let springs = 2.0 * (p.wheel_rate * self.compression[axle] + b * damper_force(&p.dampers[axle], b * self.rate[axle]));
             // The wheels push on the road, never pull.
             load[axle] = springs.max(-level[axle]);
-            self.rate[axle] += (road_lift - load[axle] / mass[axle]) * DT;
+            let pitched = if axle == 0 { -transfer } else { transfer };
+            self.rate[axle] += (road_lift + (pitched - load[axle]) / mass[axle]) * DT;
             self.compression[axle] += self.rate[axle] * DT;
         }
         load
@@ -692,9 +698,12 @@ impl Heave {
         Heave { compression, rate: [0.0; 2] }
     }
 
-    /// The body's vertical speed on its springs (they stretching: up), m/s.
-    fn body_speed(&self) -> f64 {
-        -(self.rate[0] + self.rate[1]) / 2.0
+    /// The body's vertical speed on its springs (they stretching: up), m/s:
+    /// its centre of gravity's, each axle weighed by its share of the mass,
+    /// so a pitch alone (each axle's mass pushed as hard) does not move it.
+    fn body_speed(&self, p: &CarParams) -> f64 {
+        let [front, rear] = p.by_axle(1.0);
+        -(front * self.rate[0] + rear * self.rate[1])
     }
 }
 
@@ -872,7 +881,7 @@ impl Car {
     /// The body's vertical speed on its springs over the road's vertical
     /// curve, m/s (SCR `speedZ` adds the road's own rise).
     pub fn heave_speed(&self) -> f64 {
-        self.heave.body_speed()
+        self.heave.body_speed(&self.params)
     }
 
     /// Wheel spin rates in SCR order FR, FL, RR, RL, rad/s.
@@ -1040,8 +1049,8 @@ impl Car {
         };
         let downhill = [g_along * ch - g_left * sh, g_along * sh + g_left * ch];
 
-        // Loads: static weight, fuel, downforce, quasi-static transfer, and
-        // the road's vertical curve through the body's springs. A car held
+        // Loads: static weight, fuel, downforce, the lateral transfer, and the
+        // road's vertical curve and the pitch through the body's springs. A car held
         // to the curve presses into a dip and goes light over a crest by up
         // to m v^2 d2z/ds2 (over e-track-2's crest at 1,880 m at 150 km/h
         // that is 0.98 g: the car keeps little but its downforce, and
@@ -1053,24 +1062,26 @@ impl Car {
         let weight = (m * G * grade.cos() * bank.cos()).max(0.0);
         let level_axle = p.by_axle(weight);
         let road_lift = v_along * v_along * seg.z_curvature_at(self.track_pos.along);
-        let curve = self.heave.step(p, m, level_axle, road_lift);
-        let static_axle = [level_axle[0] + curve[0], level_axle[1] + curve[1]];
-        // No more load moves than the axle it leaves carries: beyond that the
-        // car would tip over, and the extra load feeds the tyre forces that
-        // caused it (an instability a tall or light car reaches).
-        let long_transfer = (self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase)
-            .clamp(-(static_axle[1] + down[1]).max(0.0), (static_axle[0] + down[0]).max(0.0));
+        // The longitudinal load transfer goes through the springs too (car.cpp
+        // pitches the body by the tyres' forces times the CG's height): taken
+        // at once, as the simulator did, the generalist's weave at 256 km/h on
+        // e-track-4 grew until it left the track where TORCS's car held on
+        // (RESULTS section 19). The springs never pull, so no axle is lifted
+        // beyond its load.
+        let long_transfer = self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase;
+        let sprung = self.heave.step(p, m, level_axle, road_lift, long_transfer);
         let mut fz = [0.0; 4];
         for axle in 0..2 {
-            let axle_load = static_axle[axle] + down[axle] + if axle == 0 { -long_transfer } else { long_transfer };
+            let axle_load = level_axle[axle] + sprung[axle] + down[axle];
             let half = axle_load.max(0.0) / 2.0;
             let lat = (self.last_axle_fy[axle] * p.roll_centre[axle] / (2.0 * p.half_track[axle])).clamp(-half, half);
             // Lateral force to the left loads the right wheels.
             fz[2 * axle] = (axle_load / 2.0 - lat).max(0.0);
             fz[2 * axle + 1] = (axle_load / 2.0 + lat).max(0.0);
-            // Quasi-static heave from the extra load over the static weight,
-            // and the springs' own over the road's curve.
-            let extra = (axle_load - curve[axle] - level_axle[axle] * p.mass / m) / 2.0;
+            // Quasi-static heave from the extra load over the static weight
+            // (downforce, fuel), and the springs' own (the road's curve, the
+            // pitch).
+            let extra = (axle_load - sprung[axle] - level_axle[axle] * p.mass / m) / 2.0;
             let ride = p.ride_height[axle] - extra / p.wheel_rate - self.heave.compression[axle];
             if ride <= 0.0 {
                 self.damage += self.heave.bottom_out(axle, [&contacts[2 * axle].surface, &contacts[2 * axle + 1].surface]);

@@ -122,7 +122,13 @@ fn the_car_reports_its_speed_up_the_slope_as_torcs_does() {
     let flat = Arc::new(Track::load("opgd-speedway").unwrap());
     let mut s = Session::new(SessionConfig::new(flat));
     s.reset_rolling(0, 100.0, 0.0, 100.0 / 3.6);
-    assert_eq!(s.step(&runtime::Action { gear: 3, ..runtime::Action::default() }).speed_z, 0.0);
+    // On the flat only the springs move it, and the pitch under engine
+    // braking (each axle pushed as hard as its mass) barely does: TORCS's
+    // rigid body pitches about its centre of gravity.
+    for _ in 0..30 {
+        let speed_z = s.step(&runtime::Action { gear: 3, ..runtime::Action::default() }).speed_z;
+        assert!(speed_z.abs() < 0.01, "{speed_z} km/h on the flat");
+    }
 }
 
 #[test]
