@@ -16,12 +16,13 @@
 //! the steering rate limit and Ackermann; fuel mass and use; rolling
 //! resistance and the yaw damping it gives; the road's grade and banking
 //! (weight by their cosines, gravity downhill); the body's heave and pitch
-//! on each axle's springs and dampers, over the road's vertical curve
-//! (crests and dips) and under the longitudinal load transfer (CG height);
-//! barrier collisions with damage.
-//! Dropped: the body's roll state and the wheels' mass (those loads are
-//! quasi-static); car-to-car SOLID contact (see `session` for the simple
-//! contact model).
+//! on each axle's springs and dampers, kicked where an axle crosses a joint
+//! of the road's planar profile (its wheels, with TORCS's mass, leaving the
+//! road over a crest's) and under the longitudinal load transfer (CG
+//! height); barrier collisions with damage.
+//! Dropped: the body's roll state (its loads are quasi-static), the wheels'
+//! own flight over the bumps; car-to-car SOLID contact (see `session` for
+//! the simple contact model).
 
 use std::{f64::consts::PI, ops::RangeInclusive};
 
@@ -55,6 +56,9 @@ const RELEASE_ACCEL: f64 = 0.1;
 /// 0.2-1 s all match the loads, and 1 s keeps the launch and the
 /// traction-control client closest (RESULTS section 10).
 const BODY_SETTLING: f64 = 1.0;
+
+/// A wheel's mass, kg (wheel.cpp's default; car1-trb1 names none).
+const WHEEL_MASS: f64 = 20.0;
 
 /// TORCS's damage factor of the SCR car's skill level (`simDammageFactor`).
 const SKILL_DAMAGE: f64 = 0.8;
@@ -629,6 +633,8 @@ pub struct Car {
     bump_bias: [f64; 4],
     /// The body on its springs over the road's vertical curve.
     heave: Heave,
+    /// Each axle's wheels over the joints of the road's profile.
+    wheels_over_joints: Joints,
     /// What each tyre had at the last step: FL, FR, RL, RR.
     pub wheels: [WheelState; 4],
 }
@@ -647,14 +653,14 @@ struct Heave {
 }
 
 impl Heave {
-    /// One step under the road's upward acceleration under the car
-    /// (`road_lift`, v^2 d2z/ds2), on a car of mass `m` whose axles carry
-    /// `level` on a level road, while the tyres' longitudinal forces pitch
-    /// `transfer` newtons of load from the front axle to the rear: the load
-    /// the springs and dampers add to each axle. Each axle as a mass on its
+    /// One step of a car of mass `m` whose axles carry `level` on a level
+    /// road, while the tyres' longitudinal forces pitch `transfer` newtons
+    /// of load from the front axle to the rear: the load the springs and
+    /// dampers add to each axle. The road's vertical curve comes in as kicks
+    /// to `rate` where an axle crosses a joint of its profile ([`Joints`]). Each axle as a mass on its
     /// own springs is TORCS's rigid body in pitch for car1-trb1 (its pitch
     /// inertia, m (length^2 + height^2) / 12, is 1.04 times m a b).
-    fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], road_lift: f64, transfer: f64) -> [f64; 2] {
+    fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], transfer: f64) -> [f64; 2] {
         let b = p.bellcrank;
         let mut load = [0.0; 2];
         let mass = p.by_axle(m);
@@ -663,7 +669,7 @@ impl Heave {
             // The wheels push on the road, never pull.
             load[axle] = springs.max(-level[axle]);
             let pitched = if axle == 0 { -transfer } else { transfer };
-            self.rate[axle] += (road_lift + (pitched - load[axle]) / mass[axle]) * DT;
+            self.rate[axle] += (pitched - load[axle]) / mass[axle] * DT;
             self.compression[axle] += self.rate[axle] * DT;
         }
         load
@@ -704,6 +710,71 @@ impl Heave {
     fn body_speed(&self, p: &CarParams) -> f64 {
         let [front, rear] = p.by_axle(1.0);
         -(front * self.rate[0] + rear * self.rate[1])
+    }
+}
+
+/// The road's profile is TORCS's: planar sub-segments of 2.5-6 m, its grade
+/// changing at their joints. Where an axle crosses one the road under it
+/// changes its vertical speed at once, by v times the change of grade: the
+/// body's springs take that as a kick, and over a crest the wheels, which
+/// had the road's old vertical speed, leave the new road and fall back
+/// onto it under their springs' load (wheel.cpp's `SIM_WH_ONAIR`: the tyre
+/// has no load and no grip until they land). At 165 km/h over e-track-4's
+/// crest at 765 m that is a few physics steps at each joint: TORCS's
+/// braking wheels lock there and its body rises by 3 cm, as the
+/// simulator's now do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Joints {
+    /// The sub-segment under each axle at the last step (none before the first).
+    under: [Option<usize>; 2],
+    /// Each axle's wheels above the road, m.
+    gap: [f64; 2],
+    /// How fast they rise from it, m/s.
+    rising: [f64; 2],
+}
+
+impl Default for Joints {
+    fn default() -> Joints {
+        Joints { under: [None; 2], gap: [0.0; 2], rising: [0.0; 2] }
+    }
+}
+
+impl Joints {
+    /// The joints each axle (at `axle_x` m ahead of the centre of gravity at
+    /// `cg`) crossed since the last step, at `v_along` m/s along the road:
+    /// their kicks go to the springs.
+    fn cross(&mut self, track: &Track, cg: &TrackPos, axle_x: [f64; 2], v_along: f64, heave: &mut Heave) {
+        for axle in 0..2 {
+            let under = track.segment_ahead(cg, axle_x[axle]);
+            let Some(last) = self.under[axle].replace(under) else { continue };
+            if last == under {
+                continue;
+            }
+            // The road's vertical speed under the axle, new less old.
+            let kick = v_along * (track.segments[under].rise() - track.segments[last].rise());
+            heave.rate[axle] += kick;
+            if kick < 0.0 {
+                self.rising[axle] -= kick;
+            }
+        }
+    }
+
+    /// One step of `axle`'s wheels, pushed down by their share of
+    /// `axle_load` (N): whether they are off the road at its end. A road
+    /// that falls away slower than they can follow in one step keeps them
+    /// on it (wheel.cpp checks where the wheel would be after the step).
+    fn fly(&mut self, axle: usize, axle_load: f64) -> bool {
+        if self.gap[axle] <= 0.0 && self.rising[axle] <= 0.0 {
+            return false;
+        }
+        self.rising[axle] -= (axle_load.max(0.0) / 2.0 / WHEEL_MASS + G) * DT;
+        self.gap[axle] += self.rising[axle] * DT;
+        if self.gap[axle] > 0.0 {
+            return true;
+        }
+        self.gap[axle] = 0.0;
+        self.rising[axle] = 0.0;
+        false
     }
 }
 
@@ -835,6 +906,7 @@ impl Car {
             last_bump: [f64::NAN; 4],
             bump_bias: [0.0; 4],
             heave: Heave::default(),
+            wheels_over_joints: Joints::default(),
             wheels: [WheelState::default(); 4],
         }
     }
@@ -1056,12 +1128,14 @@ impl Car {
         // that is 0.98 g: the car keeps little but its downforce, and
         // TORCS's car runs wide there); its body takes it on its springs,
         // with their lag and overshoot, and rises over the crest on them
-        // (RESULTS section 17).
+        // (RESULTS section 17), the road's curve coming as kicks at the
+        // joints of its profile, where over a crest the wheels leave the
+        // road for a few steps (section 19).
         let m = p.mass + self.fuel;
         let v_along = self.vel[0] * ch + self.vel[1] * sh;
         let weight = (m * G * grade.cos() * bank.cos()).max(0.0);
         let level_axle = p.by_axle(weight);
-        let road_lift = v_along * v_along * seg.z_curvature_at(self.track_pos.along);
+        self.wheels_over_joints.cross(track, &self.track_pos, p.axle_x, v_along, &mut self.heave);
         // The longitudinal load transfer goes through the springs too (car.cpp
         // pitches the body by the tyres' forces times the CG's height): taken
         // at once, as the simulator did, the generalist's weave at 256 km/h on
@@ -1069,15 +1143,16 @@ impl Car {
         // (RESULTS section 19). The springs never pull, so no axle is lifted
         // beyond its load.
         let long_transfer = self.last_total[0] * (p.gc_height + (self.ride[0] + self.ride[1]) / 2.0) / p.wheelbase;
-        let sprung = self.heave.step(p, m, level_axle, road_lift, long_transfer);
+        let sprung = self.heave.step(p, m, level_axle, long_transfer);
         let mut fz = [0.0; 4];
         for axle in 0..2 {
             let axle_load = level_axle[axle] + sprung[axle] + down[axle];
+            let flying = self.wheels_over_joints.fly(axle, axle_load);
             let half = axle_load.max(0.0) / 2.0;
             let lat = (self.last_axle_fy[axle] * p.roll_centre[axle] / (2.0 * p.half_track[axle])).clamp(-half, half);
             // Lateral force to the left loads the right wheels.
-            fz[2 * axle] = (axle_load / 2.0 - lat).max(0.0);
-            fz[2 * axle + 1] = (axle_load / 2.0 + lat).max(0.0);
+            fz[2 * axle] = if flying { 0.0 } else { (axle_load / 2.0 - lat).max(0.0) };
+            fz[2 * axle + 1] = if flying { 0.0 } else { (axle_load / 2.0 + lat).max(0.0) };
             // Quasi-static heave from the extra load over the static weight
             // (downforce, fuel), and the springs' own (the road's curve, the
             // pitch).

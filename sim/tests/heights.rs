@@ -62,42 +62,53 @@ fn a_car_rolling_uphill_slows_sooner_than_downhill() {
     assert!(uphill + 2.0 < downhill, "after 2 s: uphill {uphill:.1} km/h, downhill {downhill:.1} km/h");
 }
 
-/// A car's summed wheel loads over the last physics step of the first tick
-/// after it is set down rolling at `kmh` at `dist` m of `track`, and the
-/// road's vertical curvature where it was set down (its springs settled
-/// on it there, and follow the road's curve with a lag).
-fn loads_at(track: &Arc<Track>, dist: f64, kmh: f64) -> (f64, f64) {
+/// Drives over `from`..`to` m of `track` at about `kmh` on the centre
+/// line, set down 40 m before: each tick's summed wheel loads (the last
+/// physics step's), front and rear, and SCR `z`.
+fn over(track: &Arc<Track>, from: f64, to: f64, kmh: f64) -> Vec<([f64; 2], f32)> {
     let mut s = Session::new(SessionConfig::new(track.clone()));
-    s.reset_rolling(0, dist, 0.0, kmh / 3.6);
-    let set_down = s.cars()[0].track_pos;
-    s.step(&runtime::Action { gear: 4, ..runtime::Action::default() });
-    let car = &s.cars()[0];
-    (car.wheels.iter().map(|w| w.load).sum(), track.segments[set_down.segment].z_curvature_at(set_down.along))
+    let mut sensors = s.reset_rolling(0, from - 40.0, 0.0, kmh / 3.6);
+    let mut ticks = Vec::new();
+    while (sensors.dist_from_start as f64) < to {
+        let steer = (sensors.angle - 0.5 * sensors.track_pos) / 0.37;
+        let accel = if (sensors.speed_x as f64) < kmh { 0.6 } else { 0.2 };
+        sensors = s.step(&runtime::Action { steer, accel, gear: if kmh > 100.0 { 4 } else { 1 }, ..runtime::Action::default() });
+        if sensors.dist_from_start as f64 >= from {
+            let w = &s.cars()[0].wheels;
+            ticks.push(([w[0].load + w[1].load, w[2].load + w[3].load], sensors.z));
+        }
+    }
+    ticks
+}
+
+fn mean_load(ticks: &[([f64; 2], f32)]) -> f64 {
+    ticks.iter().map(|(l, _)| l[0] + l[1]).sum::<f64>() / ticks.len() as f64
 }
 
 #[test]
-fn a_crest_lightens_the_car_and_a_dip_presses_it_down() {
+fn a_crest_lightens_the_car() {
     // e-track-2 climbs at 10 % to a crest at 1,885 m and falls at 10 %
-    // from 1,930 m: over the crest the profile curves down by 0.0056 /m,
-    // which at 150 km/h asks 0.98 g of the car to stay on the road; the
-    // dip after 1,940 m curves up by about 0.002 /m.
+    // after it: over 1,865-1,895 m its grade falls by 0.12, which at
+    // 150 km/h asks m v^2 0.0041 /m, 0.7 g, of the car to stay on the
+    // road. The profile is TORCS's, planar sub-segments, so the curve
+    // comes at their joints: the body's springs take the kicks, and the
+    // body rising on them loses ground effect too.
     let hilly = Arc::new(Track::load("e-track-2").unwrap());
     let flat = Arc::new(Track::load("opgd-speedway").unwrap());
+    let rise = |d: f64| hilly.segments[hilly.segment_at(d)].rise();
+    let curve = (rise(1895.0) - rise(1865.0)) / 30.0;
+    assert!(curve < -0.003, "the crest's curvature {curve}");
+    // Crawling, the crest weighs what the slope before it does.
+    let (crawl, slope) = (mean_load(&over(&hilly, 1865.0, 1895.0, 10.0)), mean_load(&over(&hilly, 1800.0, 1830.0, 10.0)));
+    assert!((crawl / slope - 1.0).abs() < 0.015, "crawling over the crest {crawl:.0} N, up the slope {slope:.0} N");
+    // At speed it takes off at least m v^2 |curve|, less the speed's
+    // downforce, which the level road measures.
     let kmh = 150.0;
-    let (level, _) = loads_at(&flat, 100.0, kmh);
-    // Crawling over the crest, the car weighs what it does on the level.
-    let (weight, _) = loads_at(&flat, 100.0, 10.0);
-    let (crawl, _) = loads_at(&hilly, 1882.0, 10.0);
-    assert!((crawl / weight - 1.0).abs() < 0.02, "crawling over the crest {crawl:.0} N, on the level {weight:.0} N");
-    // At speed, on springs settled to the road's curve, the crest takes
-    // m v^2 |d2z/ds2| off (here all but the downforce) and the dip adds it
-    // (and a little ground effect: the body sits lower on its springs).
-    let (over_the_crest, crest) = loads_at(&hilly, 1882.0, kmh);
-    assert!(crest < -0.005, "the crest's curvature {crest}");
-    assert!(over_the_crest < level - 0.9 * weight, "over the crest {over_the_crest:.0} N, on the level {level:.0} N (weight {weight:.0} N)");
-    let (in_the_dip, dip) = loads_at(&hilly, 1953.0, kmh);
-    let expected = weight * (kmh / 3.6f64).powi(2) / 9.81 * dip;
-    assert!(dip > 0.001 && ((in_the_dip - level) / expected - 1.0).abs() < 0.10, "in the dip {in_the_dip:.0} N, on the level {level:.0} N: {expected:.0} N more expected");
+    let downforce = mean_load(&over(&flat, 300.0, 330.0, kmh)) - mean_load(&over(&flat, 300.0, 330.0, 10.0));
+    let fast = mean_load(&over(&hilly, 1865.0, 1895.0, kmh));
+    let m = 1150.0;
+    let lost = crawl + downforce - fast;
+    assert!(lost > 0.8 * m * (kmh / 3.6f64).powi(2) * -curve, "over the crest at {kmh} km/h {fast:.0} N, crawling {crawl:.0} N, downforce {downforce:.0} N");
 }
 
 #[test]
@@ -132,41 +143,19 @@ fn the_car_reports_its_speed_up_the_slope_as_torcs_does() {
 }
 
 #[test]
-fn the_body_rides_its_springs_over_a_crest() {
+fn the_body_rides_its_springs_over_a_crest_and_its_wheels_leave_the_road() {
     // TORCS's car rises on its springs over e-track-2's crest at 145 km/h
-    // (SCR `z` 0.33 to 0.38 m), and its wheels unload as the springs let
-    // them, not at once: where the road's curve steps (its profile's
-    // sub-segments), the load follows over the next ticks.
+    // (SCR `z` 0.33 to 0.38 m), and at the joints of the crest's profile
+    // its wheels leave the road for a few physics steps (wheel.cpp's
+    // SIM_WH_ONAIR: no load, no grip). Crawling, they follow the road.
     let hilly = Arc::new(Track::load("e-track-2").unwrap());
-    let mut s = Session::new(SessionConfig::new(hilly.clone()));
-    s.reset_rolling(0, 1840.0, 0.0, 150.0 / 3.6);
-    let (mut lowest, mut highest) = (f32::MAX, f32::MIN);
-    let mut last: Option<(f64, f64)> = None;
-    let mut steps = 0;
-    for _ in 0..60 {
-        let sensors = s.step(&runtime::Action { gear: 4, accel: 0.5, ..runtime::Action::default() });
-        let car = &s.cars()[0];
-        let load: f64 = car.wheels.iter().map(|w| w.load).sum();
-        let v = sensors.speed_x as f64 / 3.6;
-        let curve = (car.params.mass + car.fuel) * v * v * hilly.segments[car.track_pos.segment].z_curvature_at(car.track_pos.along);
-        if let Some((last_load, last_curve)) = last {
-            if (curve - last_curve).abs() > 1000.0 {
-                steps += 1;
-                assert!(
-                    (load - last_load).abs() < 0.5 * (curve - last_curve).abs(),
-                    "at {:.1} m the curve's load stepped by {:.0} N and the wheels' by {:.0} N in one tick",
-                    sensors.dist_from_start,
-                    curve - last_curve,
-                    load - last_load
-                );
-            }
-        }
-        last = Some((load, curve));
-        lowest = lowest.min(sensors.z);
-        highest = highest.max(sensors.z);
-    }
-    assert!(steps >= 5, "the crest's curve stepped {steps} times");
+    let off_the_road = |ticks: &[([f64; 2], f32)]| ticks.iter().filter(|(l, _)| l[0] == 0.0 || l[1] == 0.0).count();
+    let fast = over(&hilly, 1860.0, 1900.0, 150.0);
+    let (lowest, highest) = fast.iter().fold((f32::MAX, f32::MIN), |(lo, hi), (_, z)| (lo.min(*z), hi.max(*z)));
     assert!(highest - lowest > 0.03, "the body rose from {lowest:.3} to {highest:.3} m over the crest");
+    assert!(off_the_road(&fast) >= 5, "{} ticks of {} ended with an axle off the road", off_the_road(&fast), fast.len());
+    let crawl = over(&hilly, 1860.0, 1900.0, 10.0);
+    assert_eq!(off_the_road(&crawl), 0, "crawling");
 }
 
 #[test]

@@ -205,7 +205,7 @@ impl Segment {
     }
 
     /// The centre line's rise per metre (tan of the grade).
-    fn rise(&self) -> f64 {
+    pub fn rise(&self) -> f64 {
         ((self.z[2] + self.z[3]) - (self.z[0] + self.z[1])) / 2.0 / self.length
     }
 
@@ -388,6 +388,21 @@ impl Track {
     /// The previous sub-segment.
     pub fn prev(&self, i: usize) -> usize {
         (i + self.segments.len() - 1) % self.segments.len()
+    }
+
+    /// The sub-segment `offset` metres along the track from `at` (negative:
+    /// behind it).
+    pub fn segment_ahead(&self, at: &TrackPos, offset: f64) -> usize {
+        let (mut i, mut along) = (at.segment, at.along + offset);
+        while along > self.segments[i].length {
+            along -= self.segments[i].length;
+            i = self.next(i);
+        }
+        while along < 0.0 {
+            i = self.prev(i);
+            along += self.segments[i].length;
+        }
+        i
     }
 
     /// Distance from the start line of a track position.
