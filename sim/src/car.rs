@@ -744,8 +744,8 @@ impl Joints {
     /// `cg`) crossed since the last step, at `v_along` m/s along the road:
     /// their kicks go to the springs.
     fn cross(&mut self, track: &Track, cg: &TrackPos, axle_x: [f64; 2], v_along: f64, heave: &mut Heave) {
-        for axle in 0..2 {
-            let under = track.segment_ahead(cg, axle_x[axle]);
+        for (axle, &x) in axle_x.iter().enumerate() {
+            let under = track.segment_ahead(cg, x);
             let Some(last) = self.under[axle].replace(under) else { continue };
             if last == under {
                 continue;
