@@ -182,3 +182,22 @@ fn a_car_landing_on_its_floor_is_damaged_as_in_torcs() {
     assert!(flew && (10.0..=60.0).contains(&fast), "at 150 km/h: damage {fast}, in the air {flew}");
     assert_eq!(damage_over_the_crest(60.0), (0.0, false), "at 60 km/h");
 }
+
+#[test]
+fn the_sub_segment_under_an_axle_is_found_round_the_lap() {
+    // Each axle finds the joint it crosses from the centre of gravity's
+    // position: the sub-segment an offset ahead or behind, over the line.
+    let t = g_track_1();
+    for d in (0..t.length as usize).step_by(7).map(|d| d as f64 + 0.3) {
+        for offset in [-1.4, 1.3, 5.0] {
+            let at = t.pos_at(d, 0.0);
+            assert_eq!(t.segment_ahead(&at, offset), t.segment_at(d + offset), "{d} m {offset:+} m");
+        }
+    }
+    // A position off the numbers stays where it is (no walk for ever).
+    let mut nonsense = t.pos_at(100.0, 0.0);
+    for along in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e300] {
+        nonsense.along = along;
+        assert_eq!(t.segment_ahead(&nonsense, 1.3), nonsense.segment, "{along}");
+    }
+}

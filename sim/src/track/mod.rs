@@ -392,17 +392,22 @@ impl Track {
 
     /// The sub-segment `offset` metres along the track from `at` (negative:
     /// behind it).
+    /// A position off the track's numbers (not finite, laps away) stays in
+    /// its own sub-segment rather than walking the track for ever.
     pub fn segment_ahead(&self, at: &TrackPos, offset: f64) -> usize {
         let (mut i, mut along) = (at.segment, at.along + offset);
-        while along > self.segments[i].length {
-            along -= self.segments[i].length;
-            i = self.next(i);
+        for _ in 0..self.segments.len() {
+            if along > self.segments[i].length {
+                along -= self.segments[i].length;
+                i = self.next(i);
+            } else if along < 0.0 {
+                i = self.prev(i);
+                along += self.segments[i].length;
+            } else {
+                return i;
+            }
         }
-        while along < 0.0 {
-            i = self.prev(i);
-            along += self.segments[i].length;
-        }
-        i
+        at.segment
     }
 
     /// Distance from the start line of a track position.
