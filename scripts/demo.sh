@@ -5,11 +5,14 @@
 #
 # The training budget fits a laptop CPU: a behaviour-cloning warm start from
 # the runtime's built-in controller (10,000 steps), then OPGD fine-tuning to
-# 14,000 steps with the actor's learning rate at 3e-6 and the actor held for
+# 14,000 steps with the actor's learning rate at 1e-6 and the actor held for
 # the first 3,000 critic updates, with a 2-lap evaluation every 2,000 steps
-# (measured: 3e-6 takes the warm start's 67.4 s flying lap to 58.3 s, clean;
-# 1e-5 left the track from 6,000 steps once the simulator's wheel loads took
-# TORCS's, and 1e-4 undoes the warm start within a few thousand updates). The
+# (measured on the simulator whose body pitches on its springs, RESULTS
+# section 19: 1e-6 takes the warm start's 66.0 s flying lap to 62.2 s,
+# clean, at 8,000 steps; 2e-6 and 3e-6, the earlier pick, cut the first
+# corner from 8,000 steps and keep only the warm start; 1e-5 left the track
+# from 6,000 steps once the simulator's wheel loads took TORCS's, and 1e-4
+# undoes the warm start within a few thousand updates). The
 # bot drives the evaluation-best model (best.model); policy.model is the
 # final one.
 set -euo pipefail
@@ -25,7 +28,7 @@ start=$(date +%s)
 # The warm-started recipe keeps DDPG-Keras-Torcs's episode rules, critic and
 # noise (a decision every tick, no crash penalty, one critic, tau 0.001,
 # Ornstein-Uhlenbeck noise): the trainer's defaults are the from-scratch recipe.
-target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 14000 --lr-actor 3e-6 \
+target/debug/trainer train --algo opgd --track "$TRACK" --out "$RUN" --steps 14000 --lr-actor 1e-6 \
   --imitate 10000 --actor-warmup 3000 --noise-start 0.2 --noise-decay 2e-5 --eval-every 2000 \
   --action-repeat 1 --gamma 0.99 --crash-penalty 0 --stall-ticks 0 --edge 1 --actor-lr-end 1 --critics 1 --tau 0.001 \
   --noise ornstein-uhlenbeck --brake-bias 0 --brake-chance 0 --random-starts 0 --refine-steps 0
