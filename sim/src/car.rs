@@ -656,10 +656,11 @@ impl Heave {
     /// One step of a car of mass `m` whose axles carry `level` on a level
     /// road, while the tyres' longitudinal forces pitch `transfer` newtons
     /// of load from the front axle to the rear: the load the springs and
-    /// dampers add to each axle. The road's vertical curve comes in as kicks
-    /// to `rate` where an axle crosses a joint of its profile ([`Joints`]). Each axle as a mass on its
-    /// own springs is TORCS's rigid body in pitch for car1-trb1 (its pitch
-    /// inertia, m (length^2 + height^2) / 12, is 1.04 times m a b).
+    /// dampers add to each axle. The road's vertical curve comes in as
+    /// kicks to `rate` where an axle crosses a joint of its profile
+    /// ([`Joints`]). Each axle as a mass on its own springs is TORCS's
+    /// rigid body in pitch for car1-trb1 (its pitch inertia,
+    /// m (length^2 + height^2) / 12, is 1.04 times m a b).
     fn step(&mut self, p: &CarParams, m: f64, level: [f64; 2], transfer: f64) -> [f64; 2] {
         let b = p.bellcrank;
         let mut load = [0.0; 2];
@@ -721,8 +722,8 @@ impl Heave {
 /// onto it under their springs' load (wheel.cpp's `SIM_WH_ONAIR`: the tyre
 /// has no load and no grip until they land). At 165 km/h over e-track-4's
 /// crest at 765 m that is a few physics steps at each joint: TORCS's
-/// braking wheels lock there and its body rises by 3 cm, as the
-/// simulator's now do.
+/// braking wheels turn 20-30 rad/s slower than the others there and its
+/// body rises by 3 cm, as the simulator's now do (RESULTS section 19).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Joints {
     /// The sub-segment under each axle at the last step (none before the first).
