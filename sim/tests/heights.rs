@@ -62,6 +62,13 @@ fn a_car_rolling_uphill_slows_sooner_than_downhill() {
     assert!(uphill + 2.0 < downhill, "after 2 s: uphill {uphill:.1} km/h, downhill {downhill:.1} km/h");
 }
 
+/// Holds a car on the centre line at about `kmh`, in `gear`.
+fn held_on_centre_line(sensors: &runtime::Sensors, kmh: f64, gear: i32) -> runtime::Action {
+    let steer = (sensors.angle - 0.5 * sensors.track_pos) / 0.37;
+    let accel = if (sensors.speed_x as f64) < kmh { 0.6 } else { 0.2 };
+    runtime::Action { steer, accel, gear, ..runtime::Action::default() }
+}
+
 /// Drives over `from`..`to` m of `track` at about `kmh` on the centre
 /// line, set down 40 m before: each tick's summed wheel loads (the last
 /// physics step's), front and rear, and SCR `z`.
@@ -70,9 +77,7 @@ fn over(track: &Arc<Track>, from: f64, to: f64, kmh: f64) -> Vec<([f64; 2], f32)
     let mut sensors = s.reset_rolling(0, from - 40.0, 0.0, kmh / 3.6);
     let mut ticks = Vec::new();
     while (sensors.dist_from_start as f64) < to {
-        let steer = (sensors.angle - 0.5 * sensors.track_pos) / 0.37;
-        let accel = if (sensors.speed_x as f64) < kmh { 0.6 } else { 0.2 };
-        sensors = s.step(&runtime::Action { steer, accel, gear: if kmh > 100.0 { 4 } else { 1 }, ..runtime::Action::default() });
+        sensors = s.step(&held_on_centre_line(&sensors, kmh, if kmh > 100.0 { 4 } else { 1 }));
         if sensors.dist_from_start as f64 >= from {
             let w = &s.cars()[0].wheels;
             ticks.push(([w[0].load + w[1].load, w[2].load + w[3].load], sensors.z));
@@ -170,10 +175,7 @@ fn a_car_landing_on_its_floor_is_damaged_as_in_torcs() {
         let mut sensors = s.reset_rolling(0, 700.0, 0.0, kmh / 3.6);
         let mut airborne = false;
         while sensors.dist_from_start < 800.0 {
-            // Held on the centre line, at about the speed it started at.
-            let steer = (sensors.angle - 0.5 * sensors.track_pos) / 0.37;
-            let accel = if (sensors.speed_x as f64) < kmh { 0.6 } else { 0.2 };
-            sensors = s.step(&runtime::Action { steer, accel, gear: if kmh > 100.0 { 4 } else { 2 }, ..runtime::Action::default() });
+            sensors = s.step(&held_on_centre_line(&sensors, kmh, if kmh > 100.0 { 4 } else { 2 }));
             airborne |= sensors.z > 0.45;
         }
         (sensors.damage, airborne)

@@ -392,22 +392,15 @@ impl Track {
 
     /// The sub-segment `offset` metres along the track from `at` (negative:
     /// behind it).
-    /// A position off the track's numbers (not finite, laps away) stays in
-    /// its own sub-segment rather than walking the track for ever.
+    ///
+    /// A position off the track's numbers (not finite, over a lap away)
+    /// stays in its own sub-segment.
     pub fn segment_ahead(&self, at: &TrackPos, offset: f64) -> usize {
-        let (mut i, mut along) = (at.segment, at.along + offset);
-        for _ in 0..self.segments.len() {
-            if along > self.segments[i].length {
-                along -= self.segments[i].length;
-                i = self.next(i);
-            } else if along < 0.0 {
-                i = self.prev(i);
-                along += self.segments[i].length;
-            } else {
-                return i;
-            }
+        let along = at.along + offset;
+        if !(along.abs() <= self.length) {
+            return at.segment;
         }
-        at.segment
+        self.segment_at(self.segments[at.segment].start_dist + along)
     }
 
     /// Distance from the start line of a track position.
