@@ -397,7 +397,7 @@ impl Track {
     /// stays in its own sub-segment.
     pub fn segment_ahead(&self, at: &TrackPos, offset: f64) -> usize {
         let along = at.along + offset;
-        if !(along.abs() <= self.length) {
+        if !along.is_finite() || along.abs() > self.length {
             return at.segment;
         }
         self.segment_at(self.segments[at.segment].start_dist + along)
