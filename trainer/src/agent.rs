@@ -62,6 +62,14 @@ pub struct AgentConfig {
     /// (README, "Learning from scratch"). TD3 always has 2.
     #[serde(default = "one")]
     pub critics: usize,
+    /// With several critics, how far the TD target leans to their minimum:
+    /// the targets' mean less this times half their spread (max - min).
+    /// 1 is the minimum itself for two critics (clipped double Q, exactly:
+    /// the minimum is taken then); 0 is their mean. Less than 1 charges
+    /// states where the critics disagree (fast corners, rare crashes)
+    /// less (runs before it existed: 1).
+    #[serde(default = "full_pessimism")]
+    pub pessimism: f64,
     /// Initial bias of the actor's brake output (before its sigmoid). 0
     /// starts a fresh policy at brake 0.5 against accel 0.5, a car that
     /// never leaves the grid; -3 starts it at brake 0.05.
@@ -119,6 +127,10 @@ fn one_u64() -> u64 {
     1
 }
 
+fn full_pessimism() -> f64 {
+    1.0
+}
+
 impl Default for AgentConfig {
     fn default() -> Self {
         AgentConfig {
@@ -137,6 +149,7 @@ impl Default for AgentConfig {
             policy_delay: 1,
             actor_warmup: 0,
             critics: 1,
+            pessimism: 1.0,
             brake_bias: 0.0,
             actor_gradient: ActorGradient::GradNet,
             grad_fit_steps: 1,
@@ -318,13 +331,15 @@ const SMOOTHING_STATE: &str = "target_smoothing.rng";
 
 /// The critic every algorithm shares (design line 6): one Q network or
 /// several, each with its target network and optimizer, all regressed on
-/// one TD target that takes the minimum over the target networks. The
-/// first network is the one the actor, OPGD's QTable and the model file use.
+/// one TD target that takes the minimum over the target networks (or leans
+/// less far to it: [`AgentConfig::pessimism`]). The first network is the
+/// one the actor, OPGD's QTable and the model file use.
 #[derive(Debug)]
 pub struct Critic {
     nets: Vec<Mlp>,
     targets: Vec<Mlp>,
     opts: Vec<Adam>,
+    pessimism: f64,
 }
 
 impl Critic {
@@ -335,6 +350,7 @@ impl Critic {
             targets: nets.iter().map(Mlp::copy).collect(),
             opts: nets.iter().map(|n| Adam::new(&n.parameters(), config.lr_critic)).collect(),
             nets,
+            pessimism: config.pessimism,
         }
     }
 
@@ -353,8 +369,8 @@ impl Critic {
     pub fn step(&mut self, batch: &Batch, next_a: &Tensor, gamma: f64) -> f64 {
         let target = tch::no_grad(|| {
             let sa = state_action(&batch.next_obs, next_a);
-            let next_q = self.targets.iter().map(|t| t.forward(&sa)).reduce(|a, b| a.minimum(&b)).expect("one critic at least");
-            td_target(batch, gamma, &next_q)
+            let next_q: Vec<Tensor> = self.targets.iter().map(|t| t.forward(&sa)).collect();
+            td_target(batch, gamma, &lean_to_minimum(&next_q, self.pessimism))
         });
         let sa = state_action(&batch.obs, &batch.action);
         let mut total = 0.0;
@@ -405,6 +421,19 @@ impl Critic {
     }
 }
 
+/// The critics' targets `qs` (one at least) leant `pessimism` of the way
+/// from their mean to their minimum, by half their spread; at 1 (and for a
+/// lone critic) the minimum itself.
+fn lean_to_minimum(qs: &[Tensor], pessimism: f64) -> Tensor {
+    let min = qs.iter().skip(1).fold(qs[0].shallow_clone(), |m, q| m.minimum(q));
+    if qs.len() == 1 || pessimism == 1.0 {
+        return min;
+    }
+    let max = qs.iter().skip(1).fold(qs[0].shallow_clone(), |m, q| m.maximum(q));
+    let mean = qs.iter().skip(1).fold(qs[0].shallow_clone(), |s, q| s + q) / qs.len() as f64;
+    mean - (max - min) * (0.5 * pessimism)
+}
+
 /// The deterministic policy gradient step DDPG and TD3 share: the actor
 /// climbs `Q(s, pi(s))` of `critic` (frozen: only dQ/da flows back). Steps
 /// only when `step`; returns the actor's loss, `-mean Q`.
@@ -423,4 +452,24 @@ pub fn actor_step_through(actor: &Mlp, opt: &mut Adam, critic: &Mlp, batch: &Bat
 /// Common export: the policy, then whatever else the agent learned.
 pub fn policy_network(actor: &Mlp) -> Network {
     actor.to_export(Role::Policy)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(t: &Tensor) -> Vec<f32> {
+        Vec::<f32>::try_from(t.flatten(0, -1)).expect("a float tensor")
+    }
+
+    #[test]
+    fn the_target_leans_from_the_critics_mean_to_their_minimum() {
+        let q1 = Tensor::from_slice(&[1.0f32, 4.0, -2.0]);
+        let q2 = Tensor::from_slice(&[3.0f32, 0.0, -2.0]);
+        let qs = [q1, q2];
+        assert_eq!(values(&lean_to_minimum(&qs, 1.0)), [1.0, 0.0, -2.0], "1: clipped double Q");
+        assert_eq!(values(&lean_to_minimum(&qs, 0.0)), [2.0, 2.0, -2.0], "0: the mean");
+        assert_eq!(values(&lean_to_minimum(&qs, 0.5)), [1.5, 1.0, -2.0], "halfway");
+        assert_eq!(values(&lean_to_minimum(&qs[..1], 0.0)), [1.0, 4.0, -2.0], "a lone critic is its own target");
+    }
 }

@@ -248,6 +248,12 @@ struct TrainArgs {
     /// targets (clipped double Q; TD3 always uses 2).
     #[arg(long, default_value_t = 2)]
     critics: usize,
+    /// With 2 critics, how far the TD target leans from their mean to
+    /// their minimum: 1 is the minimum (clipped double Q, TD3's), 0 the
+    /// mean; between, the mean less this times half their spread, which
+    /// charges less where the critics disagree (fast corners, rare crashes)
+    #[arg(long, default_value_t = 1.0, value_parser = bot::parse_unit_interval)]
+    critic_pessimism: f64,
     /// DDPG, OPGD: TD3's target policy smoothing in the critic's TD target
     /// (clipped noise, 0.2 within +-0.5, on the target actor's next action;
     /// TD3 always has it).
@@ -520,6 +526,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             tau: a.tau,
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
+            pessimism: a.critic_pessimism,
             target_smoothing: a.target_smoothing,
             policy_delay: a.policy_delay,
             brake_bias: a.brake_bias,
