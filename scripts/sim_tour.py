@@ -65,7 +65,9 @@ def agreement(rows, tracks, torcs):
              "", "| policy | clean in the simulator | clean in TORCS | agree | differ |", "|---|---|---|---|---|"]
     agree = total = 0
     for name, _, _, results in sorted(rows):
-        pairs = [(t, clean(r), torcs[(name, t)]) for t, r in zip(tracks, results) if (name, t) in torcs]
+        # race_table.py names a --models-from file by its stem, this script by folder/stem.
+        raced = name if any(n == name for n, _ in torcs) else name.split("/")[-1]
+        pairs = [(t, clean(r), torcs[(raced, t)]) for t, r in zip(tracks, results) if (raced, t) in torcs]
         if not pairs:
             continue
         same = sum(sim == real for _, sim, real in pairs)
