@@ -472,4 +472,12 @@ mod tests {
         assert_eq!(values(&lean_to_minimum(&qs, 0.5)), [1.5, 1.0, -2.0], "halfway");
         assert_eq!(values(&lean_to_minimum(&qs[..1], 0.0)), [1.0, 4.0, -2.0], "a lone critic is its own target");
     }
+
+    #[test]
+    fn a_run_saved_before_the_pessimism_setting_resumes_with_the_minimum() {
+        let mut saved = serde_json::to_value(AgentConfig { pessimism: 0.25, ..AgentConfig::default() }).expect("serialises");
+        saved.as_object_mut().expect("an object").remove("pessimism");
+        let loaded: AgentConfig = serde_json::from_value(saved).expect("an old config loads");
+        assert_eq!(loaded.pessimism, 1.0);
+    }
 }
