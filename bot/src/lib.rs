@@ -265,9 +265,6 @@ struct RaceLog {
 }
 
 impl RaceLog {
-    /// One control period of race time, s.
-    const TICK_S: f32 = 0.02;
-
     fn observe(&mut self, s: &scr::Sensors) {
         let sum = &mut self.summary;
         if let Some(prev) = self.last_lap_clock {
@@ -277,10 +274,10 @@ impl RaceLog {
                 sum.lap_times.push(s.last_lap_time as f64);
                 sum.laps += 1;
                 sum.best_lap = sum.lap_times.iter().copied().reduce(f64::min);
-            } else if prev >= 0.0 && delta > 1.5 * Self::TICK_S {
+            } else if prev >= 0.0 && delta > 1.5 * scr::TICK_S {
                 // TORCS skips one period when the clock crosses 0 at the
                 // start; elsewhere a gap is ticks the server ran without us.
-                sum.server_timeouts += ((delta / Self::TICK_S).round() as u64).saturating_sub(1);
+                sum.server_timeouts += ((delta / scr::TICK_S).round() as u64).saturating_sub(1);
             }
         }
         self.last_lap_clock = Some(s.cur_lap_time);

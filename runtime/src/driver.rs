@@ -10,7 +10,7 @@ pub use export::Gearbox;
 
 use crate::{
     model::Model,
-    obs::{self, TrackProfile, ACTION_DIM},
+    obs::{self, BeamHistory, TrackProfile, ACTION_DIM},
     policy::Scratch,
     scr::{Action, Sensors, DEFAULT_ANGLES},
     traffic::{Traffic, TrafficConfig},
@@ -118,6 +118,8 @@ pub struct Driver<'m> {
     last_source: Source,
     /// The lap's curvature, for a model whose ObsSpec reads it.
     track: Option<TrackProfile<'m>>,
+    /// The rangefinders' recent readings (ObsSpec v3's rates).
+    beams: BeamHistory,
 }
 
 impl<'m> Driver<'m> {
@@ -140,6 +142,7 @@ impl<'m> Driver<'m> {
             traffic: Traffic::default(),
             last_source: Source::BuiltIn,
             track: None,
+            beams: BeamHistory::default(),
         }
     }
 
@@ -158,6 +161,7 @@ impl<'m> Driver<'m> {
         self.slow_ticks = 0;
         self.recovery_ticks = 0;
         self.traffic.reset();
+        self.beams.reset();
     }
 
     /// Who chose the last action.
@@ -177,6 +181,8 @@ impl<'m> Driver<'m> {
 
     /// One tick.
     pub fn tick(&mut self, s: &Sensors) -> Action {
+        // Every tick, whoever drives it, so that a rate spans its ticks.
+        let beam_rates = self.beams.next_rates(&s.track);
         let vital = [s.angle, s.track_pos, s.speed_x, s.rpm];
         if vital.iter().any(|v| !v.is_finite()) {
             self.last_source = Source::Guard;
@@ -190,7 +196,7 @@ impl<'m> Driver<'m> {
         let (pedals, source) = match &self.model {
             Some(model) => {
                 let spec = model.obs_spec();
-                let observation = spec.encode(s, self.track.as_ref());
+                let observation = spec.encode(s, self.track.as_ref(), &beam_rates);
                 let [steer, accel, brake] = model.act(&observation[..spec.dim()], &mut self.scratch);
                 if [steer, accel, brake].iter().all(|v| v.is_finite()) {
                     let brake = if brake < self.config.brake_floor { 0.0 } else { brake };

@@ -39,7 +39,7 @@ impl core::fmt::Display for ModelError {
         match self {
             ModelError::Load(e) => e.fmt(f),
             ModelError::ObsSpec(v) => {
-                write!(f, "model expects ObsSpec v{v}, this runtime encodes v1 and v2 only")
+                write!(f, "model expects ObsSpec v{v}, this runtime encodes v1, v2 and v3 only")
             }
             ModelError::Shape(role) => write!(f, "network `{}` has the wrong input or output width", role.name()),
         }

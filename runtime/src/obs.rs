@@ -25,15 +25,33 @@
 //! no curvature: the client reads it from the track's file
 //! ([`TrackProfile`]), as TORCS's own robots do.
 //!
+//! ObsSpec v3, 48 floats: v1's 29, then each rangefinder's rate: how
+//! fast its reading changed over the last [`BEAM_RATE_TICKS`] ticks (m/s,
+//! / [`BEAM_RATE_SCALE`], held to +-[`BEAM_RATE_CLIP`]; 0 while either
+//! reading is off the track or the driver has not yet seen that many
+//! ticks). One reading cannot tell a wall that stays 150 m ahead (a fast
+//! sweeper) from one the car closes on (a corner): the rate can, from the
+//! SCR sensors alone ([`BeamHistory`] keeps the readings it needs).
+//!
 //! A non-finite sensor value encodes as 0, so a NaN from a broken server
 //! can never reach the network.
 
-use crate::scr::Sensors;
+use crate::scr::{Sensors, TICK_S};
 
 /// ObsSpec v1's width (the first [`OBS_DIM`] floats of every spec).
 pub const OBS_DIM: usize = 29;
-/// The widest observation of any spec.
-pub const OBS_DIM_MAX: usize = OBS_DIM + CURVATURE_WINDOWS;
+/// The widest observation of any spec (v3's).
+pub const OBS_DIM_MAX: usize = OBS_DIM + BEAMS;
+/// How many rangefinders SCR has.
+pub const BEAMS: usize = 19;
+/// ObsSpec v3: a rangefinder's rate is taken over this many ticks (0.1 s).
+pub const BEAM_RATE_TICKS: usize = 5;
+/// ObsSpec v3: a rate in m/s divided by this is the input (a car closing
+/// at 80 m/s on a wall ahead reads -0.8).
+pub const BEAM_RATE_SCALE: f32 = 100.0;
+/// ObsSpec v3: the input's bound (a beam that slides past a corner's edge
+/// jumps by tens of metres in a tick).
+pub const BEAM_RATE_CLIP: f32 = 1.5;
 /// ObsSpec v2: how many windows of curvature ahead.
 pub const CURVATURE_WINDOWS: usize = 10;
 /// ObsSpec v2: each window's length, m (10 of them: 300 m).
@@ -59,6 +77,8 @@ pub enum ObsSpec {
     V1,
     /// The SCR sensors and the curvature ahead (39 floats).
     V2,
+    /// The SCR sensors and the rangefinders' rates (48 floats).
+    V3,
 }
 
 impl ObsSpec {
@@ -67,6 +87,7 @@ impl ObsSpec {
         match version {
             1 => Some(ObsSpec::V1),
             2 => Some(ObsSpec::V2),
+            3 => Some(ObsSpec::V3),
             _ => None,
         }
     }
@@ -76,6 +97,7 @@ impl ObsSpec {
         match self {
             ObsSpec::V1 => 1,
             ObsSpec::V2 => 2,
+            ObsSpec::V3 => 3,
         }
     }
 
@@ -84,6 +106,7 @@ impl ObsSpec {
         match self {
             ObsSpec::V1 => OBS_DIM,
             ObsSpec::V2 => OBS_DIM + CURVATURE_WINDOWS,
+            ObsSpec::V3 => OBS_DIM + BEAMS,
         }
     }
 
@@ -92,16 +115,61 @@ impl ObsSpec {
         self == ObsSpec::V2
     }
 
-    /// Encodes one tick's sensors; the first [`ObsSpec::dim`] floats are
-    /// the observation. Without a track, v2's curvature reads 0 (a
-    /// straight road): the caller is to refuse that before the race.
-    pub fn encode(self, s: &Sensors, track: Option<&TrackProfile<'_>>) -> [f32; OBS_DIM_MAX] {
+    /// Encodes one tick's sensors, with the rangefinders' rates that
+    /// [`BeamHistory::next_rates`] gave for this tick (read by v3 only);
+    /// the first [`ObsSpec::dim`] floats are the observation. Without a
+    /// track, v2's curvature reads 0 (a straight road): the caller is to
+    /// refuse that before the race.
+    pub fn encode(self, s: &Sensors, track: Option<&TrackProfile<'_>>, beam_rates: &[f32; BEAMS]) -> [f32; OBS_DIM_MAX] {
         let mut o = [0.0; OBS_DIM_MAX];
         o[..OBS_DIM].copy_from_slice(&encode(s));
-        if let (ObsSpec::V2, Some(track)) = (self, track) {
-            o[OBS_DIM..].copy_from_slice(&track.curvature_ahead(s.dist_from_start));
+        match (self, track) {
+            (ObsSpec::V2, Some(track)) => {
+                o[OBS_DIM..OBS_DIM + CURVATURE_WINDOWS].copy_from_slice(&track.curvature_ahead(s.dist_from_start))
+            }
+            (ObsSpec::V3, _) => o[OBS_DIM..OBS_DIM + BEAMS].copy_from_slice(beam_rates),
+            _ => {}
         }
         o
+    }
+}
+
+/// The rangefinders' last [`BEAM_RATE_TICKS`] readings, for ObsSpec v3's
+/// rates. A driver feeds it every tick, whoever drives that tick, so a
+/// rate always spans the same time.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BeamHistory {
+    ring: [[f32; BEAMS]; BEAM_RATE_TICKS],
+    /// Readings held (up to [`BEAM_RATE_TICKS`]).
+    held: usize,
+    /// The slot of the oldest reading, which the next one replaces.
+    oldest: usize,
+}
+
+impl BeamHistory {
+    /// Forgets every reading (a new race or episode).
+    pub fn reset(&mut self) {
+        *self = BeamHistory::default();
+    }
+
+    /// This tick's rates from its readings `track` (0 for a beam off the
+    /// track, non-finite, or without a reading [`BEAM_RATE_TICKS`] ticks
+    /// back), then keeps `track`.
+    pub fn next_rates(&mut self, track: &[f32; BEAMS]) -> [f32; BEAMS] {
+        let mut rates = [0.0; BEAMS];
+        if self.held == BEAM_RATE_TICKS {
+            let span_s = BEAM_RATE_TICKS as f32 * TICK_S;
+            for ((rate, now), then) in rates.iter_mut().zip(track).zip(&self.ring[self.oldest]) {
+                let readable = now.is_finite() && then.is_finite() && *now >= 0.0 && *then >= 0.0;
+                if readable {
+                    *rate = ((now - then) / span_s / BEAM_RATE_SCALE).clamp(-BEAM_RATE_CLIP, BEAM_RATE_CLIP);
+                }
+            }
+        }
+        self.ring[self.oldest] = *track;
+        self.oldest = (self.oldest + 1) % BEAM_RATE_TICKS;
+        self.held = (self.held + 1).min(BEAM_RATE_TICKS);
+        rates
     }
 }
 
@@ -246,16 +314,76 @@ mod tests {
         s.dist_from_start = 100.0;
         let k = [1.0f32 / 100.0; 500];
         let track = TrackProfile::new(&k).unwrap();
-        let v2 = ObsSpec::V2.encode(&s, Some(&track));
+        let rates = [0.5; BEAMS];
+        let v2 = ObsSpec::V2.encode(&s, Some(&track), &rates);
         assert_eq!(&v2[..OBS_DIM], &encode(&s));
-        assert!(v2[OBS_DIM..].iter().all(|&x| (x - 0.5).abs() < 1e-5));
-        let v1 = ObsSpec::V1.encode(&s, Some(&track));
+        assert!(v2[OBS_DIM..ObsSpec::V2.dim()].iter().all(|&x| (x - 0.5).abs() < 1e-5));
+        assert!(v2[ObsSpec::V2.dim()..].iter().all(|&x| x == 0.0));
+        let v1 = ObsSpec::V1.encode(&s, Some(&track), &rates);
         assert!(v1[OBS_DIM..].iter().all(|&x| x == 0.0));
-        assert_eq!(ObsSpec::V2.dim(), OBS_DIM_MAX);
-        for spec in [ObsSpec::V1, ObsSpec::V2] {
+        for spec in [ObsSpec::V1, ObsSpec::V2, ObsSpec::V3] {
             assert_eq!(ObsSpec::from_version(spec.version()), Some(spec));
+            assert!(spec.dim() <= OBS_DIM_MAX);
         }
-        assert_eq!(ObsSpec::from_version(3), None);
+        assert_eq!(ObsSpec::from_version(4), None);
+    }
+
+    #[test]
+    fn v3_is_v1_then_the_rates() {
+        let mut s = Sensors::IDLE;
+        s.speed_x = 150.0;
+        let k = [1.0f32 / 100.0; 500];
+        let track = TrackProfile::new(&k).unwrap();
+        let mut rates = [0.0; BEAMS];
+        rates[9] = -0.8;
+        let v3 = ObsSpec::V3.encode(&s, Some(&track), &rates);
+        assert_eq!(&v3[..OBS_DIM], &encode(&s));
+        assert_eq!(&v3[OBS_DIM..ObsSpec::V3.dim()], &rates);
+        assert_eq!(ObsSpec::V3.dim(), OBS_DIM_MAX);
+    }
+
+    /// The rangefinders of a car 150 m from a wall straight ahead.
+    fn beams(ahead: f32) -> [f32; BEAMS] {
+        let mut b = [20.0; BEAMS];
+        b[9] = ahead;
+        b
+    }
+
+    #[test]
+    fn a_beam_the_car_closes_on_reads_its_closing_speed() {
+        let mut h = BeamHistory::default();
+        // 80 m/s toward the wall: 1.6 m a tick. No rate until 5 ticks back exist.
+        for tick in 0..BEAM_RATE_TICKS {
+            assert_eq!(h.next_rates(&beams(150.0 - 1.6 * tick as f32)), [0.0; BEAMS], "tick {tick}");
+        }
+        let r = h.next_rates(&beams(150.0 - 1.6 * BEAM_RATE_TICKS as f32));
+        assert!((r[9] + 0.8).abs() < 1e-4, "{r:?}");
+        assert!(r.iter().enumerate().all(|(i, &x)| i == 9 || x == 0.0));
+        // A wall that stays ahead (a steady sweeper) reads 0.
+        let mut steady = BeamHistory::default();
+        let r = (0..20).map(|_| steady.next_rates(&beams(150.0))).last().unwrap();
+        assert_eq!(r, [0.0; BEAMS]);
+        // After a reset the rates wait for 5 ticks again.
+        h.reset();
+        assert_eq!(h.next_rates(&beams(0.0)), [0.0; BEAMS]);
+    }
+
+    #[test]
+    fn beam_rates_are_bounded_and_ignore_unreadable_beams() {
+        let mut h = BeamHistory::default();
+        let mut then = beams(200.0);
+        then[0] = -1.0;
+        then[1] = f32::NAN;
+        for _ in 0..BEAM_RATE_TICKS {
+            h.next_rates(&then);
+        }
+        // A beam past a corner's edge: 200 m to 5 m within the span.
+        let mut now = beams(5.0);
+        now[2] = f32::INFINITY;
+        let r = h.next_rates(&now);
+        assert_eq!(r[9], -BEAM_RATE_CLIP);
+        assert_eq!((r[0], r[1], r[2]), (0.0, 0.0, 0.0));
+        assert!(r.iter().all(|x| x.is_finite()));
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! Alone (every sector at 200 m, as in every training episode) it changes
 //! nothing, so a policy drives as it trained.
 
-use crate::scr::Sensors;
+use crate::scr::{Sensors, TICK_S};
 
 /// Sectors of SCR's opponents sensor: 10 degrees each, clockwise seen from
 /// above, sector 0 starting straight behind.
@@ -24,8 +24,6 @@ const SECTORS: usize = 36;
 const HALF_SECTOR_RAD: f32 = 5.0 * core::f32::consts::PI / 180.0;
 /// The opponents sensor's range, m: 200 means no car in that sector.
 const RANGE_M: f32 = 200.0;
-/// One control tick, s.
-const TICK_S: f32 = 0.02;
 
 /// Tunables of [`Traffic`], for car1-trb1 (4.7 m by 1.9 m).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -130,19 +130,25 @@ fn report() {
         println!("{:<34} {:>10.2} {:>10.2}", format!("no-zero forward/{backend:?}"), m, p);
     }
     // ObsSpec v2: the same policy widened to the curvature ahead, with
-    // g-track-1's profile (10 windows of 30 m summed every tick).
-    let wide = Network::random(Role::Policy, &[39, 300, 600, 3], Activation::Relu, Activation::SteerPedals, 7);
-    let header = Header { obs_spec_version: ObsSpec::V2.version(), ..Header::default() };
-    let bytes = export::encode(&ModelFile { header, networks: vec![wide] }).unwrap();
-    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    // g-track-1's profile (10 windows of 30 m summed every tick); v3:
+    // widened to the rangefinders' rates (a history fed every tick).
     let curvature = sim::Track::load("g-track-1").unwrap().curvature_profile();
-    let model = Model::load(&bytes, &mut weights).unwrap();
-    let mut driver = Driver::new(Some(model), DriverConfig::default()).with_track(TrackProfile::new(&curvature).unwrap());
-    let mut out = [0u8; 256];
-    let (m, p) = percentiles(n, |i| {
-        black_box(full_tick(&mut driver, black_box(&f.datagrams[i % f.datagrams.len()]), &mut out));
-    });
-    println!("{:<34} {:>10.2} {:>10.2}", "tick/ObsSpec v2 (ActiveColumns)", m, p);
+    for spec in [ObsSpec::V2, ObsSpec::V3] {
+        let wide = Network::random(Role::Policy, &[spec.dim() as u32, 300, 600, 3], Activation::Relu, Activation::SteerPedals, 7);
+        let header = Header { obs_spec_version: spec.version(), ..Header::default() };
+        let bytes = export::encode(&ModelFile { header, networks: vec![wide] }).unwrap();
+        let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+        let model = Model::load(&bytes, &mut weights).unwrap();
+        let mut driver = Driver::new(Some(model), DriverConfig::default());
+        if spec.needs_track() {
+            driver = driver.with_track(TrackProfile::new(&curvature).unwrap());
+        }
+        let mut out = [0u8; 256];
+        let (m, p) = percentiles(n, |i| {
+            black_box(full_tick(&mut driver, black_box(&f.datagrams[i % f.datagrams.len()]), &mut out));
+        });
+        println!("{:<34} {:>10.2} {:>10.2}", format!("tick/ObsSpec v{} (ActiveColumns)", spec.version()), m, p);
+    }
     // The traffic guard's worst case: a car in each of the 36 sectors.
     let crowded: Vec<Vec<u8>> = f
         .datagrams

@@ -84,23 +84,28 @@ fn wrong_shapes_for_a_role() {
 
 #[test]
 fn other_obs_spec_is_refused() {
-    let header = Header { obs_spec_version: 3, ..Header::default() };
+    let header = Header { obs_spec_version: 4, ..Header::default() };
     let file = export::encode(&ModelFile { header, networks: vec![constant_policy()] }).unwrap();
     let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
     let err = Model::load(&file, &mut buf).unwrap_err();
-    assert_eq!(err, ModelError::ObsSpec(3));
-    assert!(err.to_string().contains("ObsSpec v3"), "{err}");
+    assert_eq!(err, ModelError::ObsSpec(4));
+    assert!(err.to_string().contains("ObsSpec v4"), "{err}");
 }
 
 #[test]
 fn a_file_whose_networks_do_not_fit_its_obs_spec_is_refused() {
-    // v1's 29-wide policy in a v2 file, and a v2 policy in a v1 file.
+    // v1's 29-wide policy in a v2 file, a v2 policy in a v1 or a v3 file.
     let v2 = Header { obs_spec_version: 2, ..Header::default() };
     let file = export::encode(&ModelFile { header: v2, networks: vec![constant_policy()] }).unwrap();
     let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
     assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
     let wide = affine(Role::Policy, ObsSpec::V2.dim() as u32, vec![0.0; ObsSpec::V2.dim() * 3], vec![0.5, 0.5, 0.5]);
     let file = export::encode(&ModelFile { header: Header::default(), networks: vec![wide.clone()] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
+    // A v2 policy in a v3 file (v3 is wider).
+    let v3 = Header { obs_spec_version: 3, ..Header::default() };
+    let file = export::encode(&ModelFile { header: v3, networks: vec![wide.clone()] }).unwrap();
     let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
     assert_eq!(Model::load(&file, &mut buf).unwrap_err(), ModelError::Shape(Role::Policy));
     let file = export::encode(&ModelFile { header: v2, networks: vec![wide] }).unwrap();

@@ -57,6 +57,11 @@ fn ten_thousand_ticks_reading_the_road_ahead_allocate_nothing() {
     ticks_allocate_nothing(ObsSpec::V2);
 }
 
+#[test]
+fn ten_thousand_ticks_reading_the_rangefinders_rates_allocate_nothing() {
+    ticks_allocate_nothing(ObsSpec::V3);
+}
+
 /// A refining OPGD model of `spec` (with g-track-1's curvature for v2)
 /// loads and drives 10,000 recorded ticks without one allocation.
 fn ticks_allocate_nothing(spec: ObsSpec) {

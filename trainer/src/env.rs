@@ -32,8 +32,8 @@ use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig};
 use runtime::{
     driver::Gearbox,
-    obs::{ObsSpec, TrackProfile, ACTION_DIM, OBS_DIM_MAX},
-    scr::{Init, ServerMessage},
+    obs::{BeamHistory, ObsSpec, TrackProfile, ACTION_DIM, OBS_DIM_MAX},
+    scr::{Init, ServerMessage, TICK_S},
     Action, Driver, DriverConfig, Sensors,
 };
 use sim::{session::SCR_FAN, Session, SessionConfig, Track};
@@ -141,8 +141,6 @@ pub enum Reward {
     Progress,
 }
 
-/// A simulator tick, s.
-const TICK_S: f32 = 0.02;
 
 /// Exploring starts: speed drawn uniformly up to this, m/s (200 km/h).
 pub const START_SPEED_MAX: f64 = 200.0 / 3.6;
@@ -232,19 +230,34 @@ struct Episode {
     last_dist_raced: f32,
     /// `damage` of the previous tick.
     last_damage: f32,
-}
-
-/// The observation of `s` under `rules`' spec, reading `curvature` ahead
-/// (checked only for a spec that reads it: v1's ticks skip the scan).
-fn observe(rules: &Rules, s: &Sensors, curvature: &[f32]) -> Obs {
-    let track = if rules.obs_spec.needs_track() { TrackProfile::new(curvature) } else { None };
-    rules.obs_spec.encode(s, track.as_ref())
+    /// The episode's rangefinder readings (ObsSpec v3's rates).
+    beams: BeamHistory,
 }
 
 impl Episode {
     /// An episode that starts from the sensors `start`.
     fn new(rules: Rules, start: &Sensors) -> Episode {
-        Episode { ticks: 0, slow_ticks: 0, rules, laps: 0, last_lap_clock: 0.0, last_dist_raced: start.dist_raced, last_damage: start.damage }
+        Episode {
+            ticks: 0,
+            slow_ticks: 0,
+            rules,
+            laps: 0,
+            last_lap_clock: 0.0,
+            last_dist_raced: start.dist_raced,
+            last_damage: start.damage,
+            beams: BeamHistory::default(),
+        }
+    }
+
+    /// This tick's observation of `s` under the rules' spec, reading
+    /// `curvature` ahead (checked only for a spec that reads it: v1's
+    /// ticks skip the scan). Called once per tick, as the bot's driver
+    /// does, so v3's rates span the same time in training and racing.
+    fn observe(&mut self, s: &Sensors, curvature: &[f32]) -> Obs {
+        let spec = self.rules.obs_spec;
+        let track = if spec.needs_track() { TrackProfile::new(curvature) } else { None };
+        let beam_rates = self.beams.next_rates(&s.track);
+        spec.encode(s, track.as_ref(), &beam_rates)
     }
 
     /// Judges the sensors after a step and builds its [`Step`], observing
@@ -257,7 +270,7 @@ impl Episode {
             Reward::Progress => (s.dist_raced - self.last_dist_raced) / TICK_S * 3.6,
         };
         self.last_dist_raced = s.dist_raced;
-        Step { obs: observe(&self.rules, &s, curvature), reward: earned - penalty, terminated, truncated, sensors: s }
+        Step { obs: self.observe(&s, curvature), reward: earned - penalty, terminated, truncated, sensors: s }
     }
 
     /// Counts the tick; returns (terminated, truncated).
@@ -355,7 +368,7 @@ impl Env for SimEnv {
         }
         self.sensors = s;
         self.episode = Episode::new(self.episode.rules, &s);
-        Ok(observe(&self.episode.rules, &s, &self.profiles[self.session]))
+        Ok(self.episode.observe(&s, &self.profiles[self.session]))
     }
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {
@@ -472,7 +485,7 @@ impl Env for ScrEnv {
         }
         self.sensors = s;
         self.episode = Episode::new(self.episode.rules, &s);
-        Ok(observe(&self.episode.rules, &s, &self.profile))
+        Ok(self.episode.observe(&s, &self.profile))
     }
 
     fn step(&mut self, action: [f32; ACTION_DIM]) -> Result<Step> {

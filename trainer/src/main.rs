@@ -220,9 +220,11 @@ struct TrainArgs {
     /// came out level, docs/RESULTS.md section 10)
     #[arg(long, default_value = "current-gear-rpm", value_parser = gearbox)]
     gearbox: export::Gearbox,
-    /// What the policy observes: 1 (the 29 SCR sensor values) or 2 (those
+    /// What the policy observes: 1 (the 29 SCR sensor values), 2 (those
     /// and the road's curvature over the next 300 m, read from the track's
-    /// file: the bot then needs --track; runtime/src/obs.rs)
+    /// file: the bot then needs --track) or 3 (v1's and each rangefinder's
+    /// rate over the last 0.1 s: a wall the car closes on against one that
+    /// stays ahead; runtime/src/obs.rs)
     #[arg(long, default_value = "1", value_parser = obs_spec)]
     obs_spec: runtime::obs::ObsSpec,
     /// The critic (and OPGD's f^grad) also read the road's curvature
@@ -565,7 +567,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
 }
 
 fn obs_spec(version: &str) -> Result<runtime::obs::ObsSpec, String> {
-    version.parse().ok().and_then(runtime::obs::ObsSpec::from_version).ok_or_else(|| "1 or 2".into())
+    version.parse().ok().and_then(runtime::obs::ObsSpec::from_version).ok_or_else(|| "1, 2 or 3".into())
 }
 
 fn gearbox(name: &str) -> Result<export::Gearbox, String> {

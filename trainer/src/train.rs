@@ -210,7 +210,8 @@ impl TrainConfig {
     }
 
     /// What the environment encodes: the critic's view, whose first
-    /// `obs_spec.dim()` floats are the policy's (v2 extends v1).
+    /// `obs_spec.dim()` floats are the policy's (v2 extends v1; `train`
+    /// refuses the critic's road with another policy spec).
     pub fn env_obs_spec(&self) -> ObsSpec {
         if self.critic_sees_road {
             ObsSpec::V2
@@ -491,6 +492,10 @@ fn truncate_metrics(path: &Path, rows: u64) -> Result<()> {
 pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, quiet: bool) -> Result<TrainOutcome> {
     if config.agent.buffer < config.agent.batch {
         bail!("--buffer {} is smaller than --batch {}: no minibatch could be drawn", config.agent.buffer, config.agent.batch);
+    }
+    if config.critic_sees_road && config.obs_spec != ObsSpec::V1 {
+        // The critic's view is v2, which extends v1 only.
+        bail!("--critic-sees-road gives the critic v2's inputs on top of the policy's v1: train it with --obs-spec 1");
     }
     fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let metrics_path = out.join("metrics.csv");

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use runtime::obs::{ObsSpec, TrackProfile, CURVATURE_FROM_M, CURVATURE_WINDOW_M, OBS_DIM};
+use runtime::obs::{BeamHistory, ObsSpec, TrackProfile, CURVATURE_FROM_M, CURVATURE_WINDOW_M, OBS_DIM};
 use trainer::env::{centre_weighted_reward, reward, Env, Reward, Rules, SimEnv};
 
 fn env(rules: Rules) -> SimEnv {
@@ -240,6 +240,30 @@ fn a_set_of_tracks_gives_each_episode_one_by_its_seed() {
         assert_eq!(one.reset(seed).unwrap(), plain.reset(seed).unwrap());
         assert_eq!(one.step([0.1, 0.7, 0.0]).unwrap(), plain.step([0.1, 0.7, 0.0]).unwrap());
     }
+}
+
+#[test]
+fn the_simulator_observes_the_rangefinders_rates_as_the_driver_keeps_them() {
+    // opgd-oval from the grid, the built-in controller driving: each
+    // observation is v1's, then the rates of a history fed every tick, as
+    // the bot's driver feeds its own; the wall at the end of a straight
+    // reads as one the car closes on.
+    let mut v3 = env(Rules { obs_spec: ObsSpec::V3, ..Rules::DDPG_KERAS_TORCS });
+    let mut obs = v3.reset(0).unwrap();
+    let mut beams = BeamHistory::default();
+    let controller = runtime::Driver::new(None, runtime::DriverConfig::default());
+    let (mut closing, mut steady) = (0, 0);
+    for _ in 0..1500 {
+        let s = v3.sensors();
+        let rates = beams.next_rates(&s.track);
+        assert_eq!(&obs[..OBS_DIM], &runtime::obs::encode(&s));
+        assert_eq!(&obs[OBS_DIM..ObsSpec::V3.dim()], &rates);
+        let ahead = rates[9] * runtime::obs::BEAM_RATE_SCALE;
+        closing += (ahead < -0.5 * s.speed_x / 3.6 && s.track[9] < 190.0) as u32;
+        steady += (ahead.abs() < 1.0 && s.speed_x > 50.0) as u32;
+        obs = v3.step(runtime::obs::clip_action(controller.built_in(&s))).unwrap().obs;
+    }
+    assert!(closing > 100 && steady > 100, "closing on {closing} ticks, steady on {steady}");
 }
 
 #[test]

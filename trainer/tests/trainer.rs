@@ -301,6 +301,21 @@ fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spe
 }
 
 #[test]
+fn a_policy_that_reads_the_rangefinders_rates_trains_resumes_exactly_and_exports_its_spec() {
+    let config = |steps| TrainConfig { obs_spec: ObsSpec::V3, eval_every: 500, ..small(Algo::Td3, steps) };
+    let (_, bytes, v1) = resumed_alike("v3", config, small(Algo::Td3, 1000));
+    assert!(v1.contains("ObsSpec v3") && v1.contains("--obs-spec 3"), "{v1}");
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = Model::load(&bytes, &mut weights).unwrap();
+    assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V3, 3));
+    assert_eq!(model.policy().inputs(), ObsSpec::V3.dim());
+    // The critic's road extends v1 only.
+    let road = TrainConfig { critic_sees_road: true, ..config(500) };
+    let err = train(&road, &run_dir("v3-road"), false, Device::Cpu, true).unwrap_err().to_string();
+    assert!(err.contains("--obs-spec 1"), "{err}");
+}
+
+#[test]
 fn a_critic_that_reads_the_road_ahead_trains_a_v1_policy_and_resumes_exactly() {
     // OPGD: its f^grad reads the critic's view too.
     let config = |steps| TrainConfig { critic_sees_road: true, eval_every: 500, ..small(Algo::Opgd, steps) };

@@ -38,6 +38,9 @@ use core::fmt;
 /// 1000 bytes; clients are told to use a 4 KiB receive buffer.
 pub const MAX_MESSAGE_LEN: usize = 4096;
 
+/// One control tick of race time (the server's 50 Hz), s.
+pub const TICK_S: f32 = 0.02;
+
 /// Why a message could not be parsed. Groups are named by their SCR names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
