@@ -212,6 +212,15 @@ impl<'m> Driver<'m> {
         self.complete(s, pedals)
     }
 
+    /// A tick on which the car keeps an earlier decision's `pedals` (a
+    /// decision held for several ticks): [`Driver::complete`], with the
+    /// tick's rangefinders kept as [`Driver::tick`] keeps them, so that
+    /// ObsSpec v3's rates span the same time at the next decision.
+    pub fn hold(&mut self, s: &Sensors, pedals: [f32; ACTION_DIM]) -> Action {
+        self.beams.next_rates(&s.track);
+        self.complete(s, pedals)
+    }
+
     /// Turns steer, accel and brake (from a policy, clipped here) into the
     /// full action: gear by rpm, launch clutch, focus. The trainer's
     /// environments call this, so a policy trains on exactly the gear and

@@ -5,7 +5,7 @@ use runtime::{
     model::STATE_ACTION_DIM,
     obs::{ObsSpec, OBS_DIM},
     policy::Scratch,
-    Model, ModelError,
+    Driver, DriverConfig, Model, ModelError, Sensors,
 };
 
 fn affine(role: Role, inputs: u32, weights: Vec<f32>, bias: Vec<f32>) -> Network {
@@ -171,4 +171,39 @@ fn a_light_brake_under_the_throttle_is_dropped_as_the_bot_drives_not_in_training
     assert!((raced - 0.05).abs() < 1e-4, "floor 0: the policy's own: {raced}");
     let (raced, _) = drive(0.6, floor);
     assert!((raced - 0.6).abs() < 1e-4, "over the floor: unchanged: {raced}");
+}
+
+#[test]
+fn a_decision_held_over_ticks_keeps_the_rangefinders_rates_as_ticking_every_tick_does() {
+    // A v3 policy that steers by the straight-ahead beam's rate: steer =
+    // tanh(rate). One driver decides every tick; the other every second
+    // tick and holds its pedals in between (the trainer's evaluations of a
+    // run with --action-repeat 2). Their decisions must read the same rates.
+    let dim = ObsSpec::V3.dim();
+    let mut weights = vec![0.0; dim * 3];
+    weights[OBS_DIM + 9] = 1.0;
+    let mut policy = affine(Role::Policy, dim as u32, weights, vec![0.0, 0.0, -30.0]);
+    policy.layers[0].shape.activation = Activation::SteerPedals;
+    let header = Header { obs_spec_version: ObsSpec::V3.version(), ..Header::default() };
+    let file = export::encode(&ModelFile { header, networks: vec![policy] }).unwrap();
+    let mut buf = vec![0.0; export::weights_needed(&file).unwrap()];
+    let model = Model::load(&file, &mut buf).unwrap();
+    let mut every = Driver::new(Some(model), DriverConfig::default());
+    let mut held = Driver::new(Some(model), DriverConfig::default());
+    let mut s = Sensors::IDLE;
+    (s.speed_x, s.rpm, s.cur_lap_time, s.track) = (288.0, 8000.0, 1.0, [20.0; 19]);
+    let mut steered = 0;
+    for tick in 0..40 {
+        // 80 m/s toward a wall straight ahead.
+        s.track[9] = 180.0 - 1.6 * tick as f32;
+        let a = every.tick(&s);
+        if tick % 2 == 0 {
+            assert_eq!(held.tick(&s).steer, a.steer, "tick {tick}");
+            steered += (a.steer < -0.5) as u32;
+        } else {
+            held.hold(&s, [0.0, 0.0, 0.0]);
+        }
+    }
+    // tanh(-0.8) once five ticks are held.
+    assert!(steered >= 15, "{steered} decisions read the closing rate");
 }

@@ -115,7 +115,7 @@ impl Held {
             self.pedals = [a.steer, a.accel, a.brake];
             a
         } else {
-            driver.complete(s, self.pedals)
+            driver.hold(s, self.pedals)
         }
     }
 }
