@@ -70,6 +70,13 @@ pub struct AgentConfig {
     /// less (runs before it existed: 1).
     #[serde(default = "full_pessimism")]
     pub pessimism: f64,
+    /// The critics' hidden layers are layer-normed (no gain or bias of
+    /// their own: [`crate::nets::Mlp::layer_normed`]), which bounds what an
+    /// input the data has seen little of can do to Q (Ball et al. 2023 on
+    /// layer-normed critics). The model file then holds the policy alone:
+    /// the runtime has no layer norm (runs before it existed: off).
+    #[serde(default)]
+    pub critic_layer_norm: bool,
     /// Initial bias of the actor's brake output (before its sigmoid). 0
     /// starts a fresh policy at brake 0.5 against accel 0.5, a car that
     /// never leaves the grid; -3 starts it at brake 0.05.
@@ -150,6 +157,7 @@ impl Default for AgentConfig {
             actor_warmup: 0,
             critics: 1,
             pessimism: 1.0,
+            critic_layer_norm: false,
             brake_bias: 0.0,
             actor_gradient: ActorGradient::GradNet,
             grad_fit_steps: 1,
@@ -240,6 +248,7 @@ pub fn policy(actor: &Mlp, obs: &Tensor) -> Tensor {
 /// concatenation has the same capacity and is what the model file stores.)
 pub fn critic(config: &AgentConfig, device: Device) -> Mlp {
     Mlp::new(&widths(config.critic_obs_dim + ACTION_DIM, &config.hidden, 1), Activation::Identity, device)
+        .layer_normed(config.critic_layer_norm)
 }
 
 /// `[s, a]` along the feature axis.

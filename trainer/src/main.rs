@@ -256,6 +256,13 @@ struct TrainArgs {
     /// charges less where the critics disagree (fast corners, rare crashes)
     #[arg(long, default_value_t = 1.0, value_parser = bot::parse_unit_interval)]
     critic_pessimism: f64,
+    /// Layer-norm the critics' hidden layers (no gain or bias of their
+    /// own): a layer's pre-activations at zero mean and unit variance
+    /// before each ReLU, which bounds what a rarely seen input does to Q.
+    /// The model file then holds the policy alone (the runtime has no
+    /// layer norm, and the policy needs none)
+    #[arg(long)]
+    critic_layer_norm: bool,
     /// DDPG, OPGD: TD3's target policy smoothing in the critic's TD target
     /// (clipped noise, 0.2 within +-0.5, on the target actor's next action;
     /// TD3 always has it).
@@ -529,6 +536,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             reward_scale: a.reward_scale,
             critics: a.critics.max(1),
             pessimism: a.critic_pessimism,
+            critic_layer_norm: a.critic_layer_norm,
             target_smoothing: a.target_smoothing,
             policy_delay: a.policy_delay,
             brake_bias: a.brake_bias,

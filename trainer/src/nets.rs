@@ -18,7 +18,14 @@ pub struct Mlp {
     transposed: Vec<(Tensor, Tensor)>,
     /// Activation per layer.
     pub activations: Vec<Activation>,
+    /// Each hidden layer's pre-activations are normalised to zero mean and
+    /// unit variance across its units before the ReLU (a layer norm with
+    /// no gain or bias of its own, Ba et al. 2016): [`Mlp::layer_normed`].
+    layer_norm: bool,
 }
+
+/// The layer norm's epsilon (torch's default).
+const LAYER_NORM_EPS: f64 = 1e-5;
 
 impl Mlp {
     /// Widths input to output; hidden layers ReLU, the last `head`. Weights
@@ -35,7 +42,21 @@ impl Mlp {
             transposed.push((weight.set_requires_grad(true), bias.set_requires_grad(true)));
             activations.push(if i + 1 == n { head } else { Activation::Relu });
         }
-        Mlp { transposed, activations }
+        Mlp { transposed, activations, layer_norm: false }
+    }
+
+    /// This network with its hidden layers layer-normed (or not): the
+    /// same parameters, so checkpoints, targets and optimizers are
+    /// unchanged; the runtime has no layer norm, so such a network is
+    /// never exported.
+    pub fn layer_normed(mut self, on: bool) -> Mlp {
+        self.layer_norm = on;
+        self
+    }
+
+    /// Whether its hidden layers are layer-normed.
+    pub fn is_layer_normed(&self) -> bool {
+        self.layer_norm
     }
 
     /// `(W, b)` per layer, `W` as `[out, in]` (a transposed view).
@@ -46,9 +67,12 @@ impl Mlp {
     /// Forward on a batch `[B, in]`.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
-        for ((wt, b), act) in self.transposed.iter().zip(&self.activations) {
+        let last = self.transposed.len() - 1;
+        for (i, ((wt, b), act)) in self.transposed.iter().zip(&self.activations).enumerate() {
             // One fused addmm per layer: b + h W^T.
-            h = activate(&b.addmm(&h, wt), *act);
+            let z = b.addmm(&h, wt);
+            let z = if self.layer_norm && i < last { normalise_units(&z) } else { z };
+            h = activate(&z, *act);
         }
         h
     }
@@ -102,7 +126,7 @@ impl Mlp {
             .iter()
             .map(|(w, b)| (w.detach().copy().set_requires_grad(false), b.detach().copy().set_requires_grad(false)))
             .collect();
-        Mlp { transposed, activations: self.activations.clone() }
+        Mlp { transposed, activations: self.activations.clone(), layer_norm: self.layer_norm }
     }
 
     /// `target <- tau * self + (1 - tau) * target`, in place (`lerp_`).
@@ -204,6 +228,13 @@ pub fn find<'a>(saved: &'a [(String, Tensor)], name: &str) -> anyhow::Result<&'a
         .find(|(n, _)| n == name)
         .map(|(_, t)| t)
         .ok_or_else(|| anyhow::anyhow!("checkpoint has no tensor `{name}`"))
+}
+
+/// Each row of `z` (`[B, units]`) less its mean, over its standard
+/// deviation.
+fn normalise_units(z: &Tensor) -> Tensor {
+    let units = z.size()[1];
+    z.layer_norm([units], None::<&Tensor>, None::<&Tensor>, LAYER_NORM_EPS, false)
 }
 
 /// The model file's activations, in tch.
@@ -353,5 +384,35 @@ pub fn adam_fused(p: &mut [f32], g: &mut [f32], m: &mut [f32], v: &mut [f32], st
         *v = b2 * *v + (1.0 - b2) * *g * *g;
         *p -= step_size * *m / (v.sqrt() * inv_sqrt_c2 + eps);
         *g = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_layer_normed_network_reads_its_hidden_layers_up_to_their_scale() {
+        tch::manual_seed(7);
+        let plain = Mlp::new(&[4, 8, 8, 1], Activation::Identity, Device::Cpu);
+        let normed = plain.copy().layer_normed(true);
+        assert!(normed.is_layer_normed() && normed.copy().is_layer_normed() && !plain.is_layer_normed());
+        let x = Tensor::rand([5, 4], (Kind::Float, Device::Cpu));
+        let before = (plain.forward(&x), normed.forward(&x));
+        // Ten times the first layer: a plain network's output moves, a
+        // layer-normed one's does not (its hidden units are renormalised).
+        for net in [&plain, &normed] {
+            tch::no_grad(|| {
+                let (wt, b) = &net.transposed[0];
+                let _ = wt.shallow_clone().g_mul_scalar_(10.0);
+                let _ = b.shallow_clone().g_mul_scalar_(10.0);
+            });
+        }
+        let after = (plain.forward(&x), normed.forward(&x));
+        let moved = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]);
+        assert!(moved(&before.0, &after.0) > 1e-3, "the plain network's output moves");
+        assert!(moved(&before.1, &after.1) < 1e-5, "the layer-normed one's does not");
+        // The same parameters either way: what checkpoints and the export read.
+        assert_eq!(plain.parameters().len(), normed.parameters().len());
     }
 }

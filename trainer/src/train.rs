@@ -400,8 +400,9 @@ pub fn model_file(agent: &dyn Agent, policy: &Mlp, config: &TrainConfig, steps: 
     let mut networks = agent.export();
     networks[0] = crate::agent::policy_network(policy);
     // A critic that read more than the policy cannot run beside it in the
-    // runtime (which feeds every network the policy's observation).
-    if config.env_obs_spec() != config.obs_spec {
+    // runtime (which feeds every network the policy's observation), nor
+    // one with layer norms, which the runtime does not have.
+    if config.env_obs_spec() != config.obs_spec || config.agent.critic_layer_norm {
         networks.truncate(1);
     }
     Ok(export::encode(&ModelFile { header, networks })?)
@@ -513,6 +514,10 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
         if saved_config.critic_sees_road != config.critic_sees_road {
             let with = if saved_config.critic_sees_road { "with" } else { "without" };
             bail!("{} was trained {with} --critic-sees-road; resume it {with} it (or train into a new --out)", out.display());
+        }
+        if saved_config.agent.critic_layer_norm != config.agent.critic_layer_norm {
+            let with = if saved_config.agent.critic_layer_norm { "with" } else { "without" };
+            bail!("{} was trained {with} --critic-layer-norm; resume it {with} it (or train into a new --out)", out.display());
         }
         if saved_config.obs_spec != config.obs_spec {
             bail!(
