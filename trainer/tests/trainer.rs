@@ -789,3 +789,25 @@ fn one_policy_trains_on_a_set_of_tracks_and_is_judged_on_every_one() {
     let err = train(&bad, &run_dir("tracks-bad"), false, Device::Cpu, true).unwrap_err();
     assert!(format!("{err:#}").contains("no-such-track"), "{err:#}");
 }
+
+#[test]
+fn a_layer_normed_critic_trains_resumes_exactly_and_stays_out_of_the_model_file() {
+    let config = |steps| {
+        let mut c = small(Algo::Td3, steps);
+        c.agent.critic_layer_norm = true;
+        c
+    };
+    let (_, bytes, plain) = resumed_alike("layer-norm", config, small(Algo::Td3, 1000));
+    assert!(plain.contains("--critic-layer-norm"), "{plain}");
+    // The policy alone: the runtime has no layer norm to run the critic with.
+    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
+    let model = export::load(&bytes, &mut weights).unwrap();
+    assert!(model.network(Role::Policy).is_some() && model.network(Role::Q).is_none());
+    // And the layer norm changes what is learned.
+    let plain_dir = run_dir("plain-beside-layer-norm");
+    train(&small(Algo::Td3, 1000), &plain_dir, false, Device::Cpu, true).unwrap();
+    let plain = read(&plain_dir.join("policy.model"));
+    assert_ne!(bytes, plain);
+    let mut weights = vec![0.0; export::weights_needed(&plain).unwrap()];
+    assert!(export::load(&plain, &mut weights).unwrap().network(Role::Q).is_some(), "a plain critic is exported");
+}
