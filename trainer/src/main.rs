@@ -256,6 +256,14 @@ struct TrainArgs {
     /// charges less where the critics disagree (fast corners, rare crashes)
     #[arg(long, default_value_t = 1.0, value_parser = bot::parse_unit_interval)]
     critic_pessimism: f64,
+    /// Target policy smoothing (TD3, and DDPG/OPGD with
+    /// --target-smoothing): the spread and the clip of the noise on the
+    /// target actor's next action, per action component (Fujimoto et al.:
+    /// 0.2,0.5; on the steer 0.2 is some 4 degrees of wheel, a swerve at
+    /// 250 km/h, so the critic values a car near the limit as one that
+    /// steers that badly)
+    #[arg(long, default_value = "0.2,0.5", value_parser = spread_and_clip)]
+    target_noise: [f64; 2],
     /// Layer-norm the critics' hidden layers (no gain or bias of their
     /// own): a layer's pre-activations at zero mean and unit variance
     /// before each ReLU, which bounds what a rarely seen input does to Q.
@@ -537,6 +545,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
             critics: a.critics.max(1),
             pessimism: a.critic_pessimism,
             critic_layer_norm: a.critic_layer_norm,
+            td3_noise: a.target_noise,
             target_smoothing: a.target_smoothing,
             policy_delay: a.policy_delay,
             brake_bias: a.brake_bias,
@@ -571,6 +580,15 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         critic_sees_road: a.critic_sees_road,
         damage_ends: a.damage_ends_episode,
         command: command_line(),
+    }
+}
+
+/// `SPREAD,CLIP`, both numbers >= 0.
+fn spread_and_clip(value: &str) -> Result<[f64; 2], String> {
+    let parsed: Vec<Option<f64>> = value.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0)).collect();
+    match parsed[..] {
+        [Some(spread), Some(clip)] => Ok([spread, clip]),
+        _ => Err(format!("`{value}` is not SPREAD,CLIP (two numbers >= 0, say 0.2,0.5)")),
     }
 }
 

@@ -811,3 +811,25 @@ fn a_layer_normed_critic_trains_resumes_exactly_and_stays_out_of_the_model_file(
     let mut weights = vec![0.0; export::weights_needed(&plain).unwrap()];
     assert!(export::load(&plain, &mut weights).unwrap().network(Role::Q).is_some(), "a plain critic is exported");
 }
+
+#[test]
+fn the_target_noise_on_the_command_line_is_what_the_run_keeps() {
+    let out = run_dir("target-noise-cli");
+    let train = |noise: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+            .args(["train", "--algo", "td3", "--track", "opgd-oval", "--steps", "60", "--learning-starts", "30"])
+            .args(["--hidden", "16,16", "--batch", "8", "--eval-every", "1000", "--quiet", "--target-noise", noise])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    assert!(train("0.05,0.125").status.success());
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["agent"]["td3_noise"], serde_json::json!([0.05, 0.125]));
+    for bad in ["0.1", "0.1,-1", "a,b", "0.1,0.2,0.3"] {
+        let refused = train(bad);
+        assert!(!refused.status.success(), "{bad}");
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("SPREAD,CLIP"), "{bad}");
+    }
+}
