@@ -14,6 +14,10 @@
 //!     cargo run --release -p tests --example sight_speed -- MODEL[,MODEL...] [TRACKS] [LAPS]
 //!
 //! TRACKS (comma-separated) default to the generalist's 14 training tracks.
+//! Then, per model, how it brakes over 150 km/h: the share of those ticks
+//! at each tenth of brake and the deceleration it got (the car does
+//! 29 m/s^2 at full brake from 200 km/h, 21 at half, in TORCS as in the
+//! simulator: `tests/examples/braking.rs`).
 
 use runtime::{Driver, DriverConfig, Model};
 use tests::drive;
@@ -43,12 +47,21 @@ fn main() {
         let mut weights = vec![0.0; export::weights_needed(&bytes).expect("a model file")];
         let model = Model::load(&bytes, &mut weights).expect("a model file");
         let mut bins: Vec<Bin> = (0..BINS).map(|_| Bin::default()).collect();
+        let (mut brake_tenths, mut decel) = ([0usize; 10], Vec::new());
         for track in tracks.split(',') {
             let mut driver = Driver::new(Some(model), DriverConfig::default());
             let stream = drive::in_sim(track, laps, |s| driver.tick(s));
             // Up to the first tick off the track (a car stuck in a barrier
             // would fill the short bins).
-            for (s, a) in stream.iter().take_while(|(s, _)| s.track_pos.abs() <= 1.0) {
+            let on_track: Vec<_> = stream.iter().take_while(|(s, _)| s.track_pos.abs() <= 1.0).collect();
+            for pair in on_track.windows(2) {
+                let ((s, a), (next, _)) = (pair[0], pair[1]);
+                if a.brake > 0.0 && s.speed_x > 150.0 {
+                    brake_tenths[((a.brake * 10.0) as usize).min(9)] += 1;
+                    decel.push((s.speed_x - next.speed_x) / 3.6 / runtime::scr::TICK_S);
+                }
+            }
+            for (s, a) in on_track.iter().map(|pair| (&pair.0, &pair.1)) {
                 if s.dist_raced < 200.0 {
                     continue;
                 }
@@ -82,5 +95,15 @@ fn main() {
                 100.0 * bin.braking as f32 / n as f32
             );
         }
+        decel.sort_by(f32::total_cmp);
+        let n = decel.len().max(1);
+        let shares: Vec<String> = brake_tenths.iter().map(|&k| format!("{:.0}", 100.0 * k as f32 / n as f32)).collect();
+        println!(
+            "braking over 150 km/h: {} ticks; % at brake 0-0.1, 0.1-0.2, ..., 0.9-1: {}; deceleration median {:.1}, p90 {:.1} m/s^2",
+            decel.len(),
+            shares.join(" "),
+            decel.get(decel.len() / 2).copied().unwrap_or(0.0),
+            decel.get(decel.len() * 9 / 10).copied().unwrap_or(0.0)
+        );
     }
 }
