@@ -3,7 +3,7 @@
 //! `Driver`, as the bot does), and every tick after the first lap's first
 //! 200 m goes into a bin of its free distance ahead (the longest
 //! rangefinder within 10 degrees of the nose, as SCR reads it; 200 m is
-//! its end), up to the first tick off the track. Per bin: the ticks, the
+//! its end), up to the first tick off the track or stopped. Per bin: the ticks, the
 //! mean and 90th-percentile speed, the shares of them flat out (throttle
 //! over 0.95, no brake) and on the brake, and the speed
 //! from which a car brakes to a stop within that distance at 15 m/s^2. A
@@ -51,9 +51,10 @@ fn main() {
         for track in tracks.split(',') {
             let mut driver = Driver::new(Some(model), DriverConfig::default());
             let stream = drive::in_sim(track, laps, |s| driver.tick(s));
-            // Up to the first tick off the track (a car stuck in a barrier
-            // would fill the short bins).
-            let on_track: Vec<_> = stream.iter().take_while(|(s, _)| s.track_pos.abs() <= 1.0).collect();
+            // Up to the first tick off the track or stopped after the start
+            // (a car stuck in a barrier or stalled would fill the short bins).
+            let driving = |s: &runtime::Sensors| s.track_pos.abs() <= 1.0 && (s.dist_raced < 50.0 || s.speed_x > 5.0);
+            let on_track: Vec<_> = stream.iter().take_while(|(s, _)| driving(s)).collect();
             for pair in on_track.windows(2) {
                 let ((s, a), (next, _)) = (pair[0], pair[1]);
                 if a.brake > 0.0 && s.speed_x > 150.0 {
