@@ -285,16 +285,25 @@ fn resumed_alike(name: &str, config: impl Fn(u64) -> TrainConfig, other: TrainCo
     (whole, bytes, refused)
 }
 
-#[test]
-fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spec() {
-    let config = |steps| TrainConfig { obs_spec: ObsSpec::V2, eval_every: 500, ..small(Algo::Td3, steps) };
-    let (whole, bytes, v1) = resumed_alike("v2", config, small(Algo::Td3, 1000));
+/// A TD3 run of ObsSpec `spec` resumes exactly, refuses to resume as v1,
+/// and exports a model of its spec: the run folder, the model file and
+/// the run's config by steps.
+fn spec_resumes_and_exports(spec: ObsSpec) -> (PathBuf, Vec<u8>, impl Fn(u64) -> TrainConfig) {
+    let config = move |steps| TrainConfig { obs_spec: spec, eval_every: 500, ..small(Algo::Td3, steps) };
+    let version = spec.version();
+    let (whole, bytes, v1) = resumed_alike(&format!("v{version}"), config, small(Algo::Td3, 1000));
     // A run is resumed only with the spec it trained on.
-    assert!(v1.contains("ObsSpec v2") && v1.contains("--obs-spec 2"), "{v1}");
+    assert!(v1.contains(&format!("ObsSpec v{version}")) && v1.contains(&format!("--obs-spec {version}")), "{v1}");
     let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
     let model = Model::load(&bytes, &mut weights).unwrap();
-    assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V2, 2));
-    assert_eq!(model.policy().inputs(), ObsSpec::V2.dim());
+    assert_eq!((model.obs_spec(), model.header.obs_spec_version), (spec, version));
+    assert_eq!(model.policy().inputs(), spec.dim());
+    (whole, bytes, config)
+}
+
+#[test]
+fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spec() {
+    let (whole, _, _) = spec_resumes_and_exports(ObsSpec::V2);
     // The evaluations drove it with the track's curvature.
     let evals = std::fs::read_to_string(whole.join("evals.csv")).unwrap();
     assert_eq!(evals.lines().count(), 3, "{evals}");
@@ -302,13 +311,7 @@ fn a_policy_that_reads_the_road_ahead_trains_resumes_exactly_and_exports_its_spe
 
 #[test]
 fn a_policy_that_reads_the_rangefinders_rates_trains_resumes_exactly_and_exports_its_spec() {
-    let config = |steps| TrainConfig { obs_spec: ObsSpec::V3, eval_every: 500, ..small(Algo::Td3, steps) };
-    let (_, bytes, v1) = resumed_alike("v3", config, small(Algo::Td3, 1000));
-    assert!(v1.contains("ObsSpec v3") && v1.contains("--obs-spec 3"), "{v1}");
-    let mut weights = vec![0.0; export::weights_needed(&bytes).unwrap()];
-    let model = Model::load(&bytes, &mut weights).unwrap();
-    assert_eq!((model.obs_spec(), model.header.obs_spec_version), (ObsSpec::V3, 3));
-    assert_eq!(model.policy().inputs(), ObsSpec::V3.dim());
+    let (_, _, config) = spec_resumes_and_exports(ObsSpec::V3);
     // The critic's road extends v1 only.
     let road = TrainConfig { critic_sees_road: true, ..config(500) };
     let err = train(&road, &run_dir("v3-road"), false, Device::Cpu, true).unwrap_err().to_string();
