@@ -151,8 +151,10 @@ fn the_simulator_observes_the_curvature_ahead_of_the_car() {
     for _ in 0..1000 {
         let s = v2.sensors();
         assert_eq!(&obs[..OBS_DIM], &runtime::obs::encode(&s));
-        assert_eq!(&obs[OBS_DIM..], &profile.curvature_ahead(s.dist_from_start));
-        turns += obs[OBS_DIM..].iter().any(|&k| k != 0.0) as u32;
+        let curvature = &obs[OBS_DIM..ObsSpec::V2.dim()];
+        assert_eq!(curvature, &profile.curvature_ahead(s.dist_from_start));
+        assert!(obs[ObsSpec::V2.dim()..].iter().all(|&x| x == 0.0), "v2 leaves the rest of the array 0");
+        turns += curvature.iter().any(|&k| k != 0.0) as u32;
         obs = v2.step(runtime::obs::clip_action(controller.built_in(&s))).unwrap().obs;
     }
     assert!(turns > 100, "a turn 100-400 m ahead on {turns} ticks");
