@@ -182,7 +182,7 @@ impl<'m> Driver<'m> {
     /// One tick.
     pub fn tick(&mut self, s: &Sensors) -> Action {
         // Every tick, whoever drives it, so that a rate spans its ticks.
-        let beam_rates = self.beams.next_rates(&s.track);
+        let beam_rates = self.keep_beams(s);
         let vital = [s.angle, s.track_pos, s.speed_x, s.rpm];
         if vital.iter().any(|v| !v.is_finite()) {
             self.last_source = Source::Guard;
@@ -217,8 +217,17 @@ impl<'m> Driver<'m> {
     /// tick's rangefinders kept as [`Driver::tick`] keeps them, so that
     /// ObsSpec v3's rates span the same time at the next decision.
     pub fn hold(&mut self, s: &Sensors, pedals: [f32; ACTION_DIM]) -> Action {
-        self.beams.next_rates(&s.track);
+        self.keep_beams(s);
         self.complete(s, pedals)
+    }
+
+    /// Keeps the tick's rangefinders and gives their rates, for a model
+    /// that reads them (v3); other drivers skip the history (rates 0).
+    fn keep_beams(&mut self, s: &Sensors) -> [f32; obs::BEAMS] {
+        match &self.model {
+            Some(m) if m.obs_spec().reads_beam_rates() => self.beams.next_rates(&s.track),
+            _ => [0.0; obs::BEAMS],
+        }
     }
 
     /// Turns steer, accel and brake (from a policy, clipped here) into the

@@ -115,6 +115,11 @@ impl ObsSpec {
         self == ObsSpec::V2
     }
 
+    /// Whether it reads the rangefinders' rates (a [`BeamHistory`]).
+    pub fn reads_beam_rates(self) -> bool {
+        self == ObsSpec::V3
+    }
+
     /// Encodes one tick's sensors, with the rangefinders' rates that
     /// [`BeamHistory::next_rates`] gave for this tick (read by v3 only);
     /// the first [`ObsSpec::dim`] floats are the observation. Without a

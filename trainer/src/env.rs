@@ -32,7 +32,7 @@ use anyhow::{bail, Context, Result};
 use bot::{Client, ClientConfig};
 use runtime::{
     driver::Gearbox,
-    obs::{BeamHistory, ObsSpec, TrackProfile, ACTION_DIM, OBS_DIM_MAX},
+    obs::{BeamHistory, ObsSpec, TrackProfile, ACTION_DIM, BEAMS, OBS_DIM_MAX},
     scr::{Init, ServerMessage, TICK_S},
     Action, Driver, DriverConfig, Sensors,
 };
@@ -140,7 +140,6 @@ pub enum Reward {
     /// and cuts the apexes is what pays most (the pace of TORCS's robots).
     Progress,
 }
-
 
 /// Exploring starts: speed drawn uniformly up to this, m/s (200 km/h).
 pub const START_SPEED_MAX: f64 = 200.0 / 3.6;
@@ -250,13 +249,14 @@ impl Episode {
     }
 
     /// This tick's observation of `s` under the rules' spec, reading
-    /// `curvature` ahead (checked only for a spec that reads it: v1's
-    /// ticks skip the scan). Called once per tick, as the bot's driver
-    /// does, so v3's rates span the same time in training and racing.
+    /// `curvature` ahead and the rangefinders' history (each only for a
+    /// spec that reads it: v1's ticks skip both). Called once per tick,
+    /// as the bot's driver does, so v3's rates span the same time in
+    /// training and racing.
     fn observe(&mut self, s: &Sensors, curvature: &[f32]) -> Obs {
         let spec = self.rules.obs_spec;
         let track = if spec.needs_track() { TrackProfile::new(curvature) } else { None };
-        let beam_rates = self.beams.next_rates(&s.track);
+        let beam_rates = if spec.reads_beam_rates() { self.beams.next_rates(&s.track) } else { [0.0; BEAMS] };
         spec.encode(s, track.as_ref(), &beam_rates)
     }
 
