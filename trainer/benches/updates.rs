@@ -158,6 +158,7 @@ fn bench_model() -> (Vec<u8>, String) {
         policy_average: 0.0,
         random_starts: 0.0,
         random_starts_end: 1.0,
+        start_speed: trainer::env::START_SPEED_KMH,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,

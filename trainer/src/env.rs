@@ -81,12 +81,16 @@ pub struct Rules {
     pub edge: f32,
     /// Exploring starts (embedded simulator only): this fraction of the
     /// episodes starts at a random point of the track, at a random speed
-    /// (see [`START_SPEED_MAX`]), instead of on the grid; the rest, and every
+    /// (see `start_speed`), instead of on the grid; the rest, and every
     /// evaluation, start on the grid. A policy that only ever starts on the
     /// grid meets a corner at speed only after it has learnt the corners
     /// before it.
     #[serde(default)]
     pub random_starts: f64,
+    /// An exploring start's speed is drawn uniformly from this range, km/h
+    /// (runs before it existed: [`START_SPEED_KMH`]).
+    #[serde(default = "default_start_speed")]
+    pub start_speed: [f64; 2],
     /// What a tick earns (before the crash penalty).
     #[serde(default)]
     pub reward: Reward,
@@ -141,8 +145,12 @@ pub enum Reward {
     Progress,
 }
 
-/// Exploring starts: speed drawn uniformly up to this, m/s (200 km/h).
-pub const START_SPEED_MAX: f64 = 200.0 / 3.6;
+/// Exploring starts: speed drawn uniformly from this range by default, km/h.
+pub const START_SPEED_KMH: [f64; 2] = [0.0, 200.0];
+
+pub(crate) fn default_start_speed() -> [f64; 2] {
+    START_SPEED_KMH
+}
 
 fn track_edge() -> f32 {
     1.0
@@ -163,6 +171,7 @@ impl Rules {
             stall_ticks: 0,
             edge: 1.0,
             random_starts: 0.0,
+            start_speed: START_SPEED_KMH,
             reward: Reward::GymTorcs,
             centre_weight: 1.0,
             gearbox: Gearbox::CurrentGearRpm,
@@ -356,7 +365,8 @@ impl Env for SimEnv {
             let half_width = track.segments[track.segment_at(dist)].width / 2.0;
             // Within the middle half of the track, heading along it.
             let to_middle = (2.0 * draw.next_f64() - 1.0) * half_width / 2.0;
-            session.reset_rolling(seed, dist, to_middle, draw.next_f64() * START_SPEED_MAX)
+            let [low, high] = self.episode.rules.start_speed;
+            session.reset_rolling(seed, dist, to_middle, (low + draw.next_f64() * (high - low)) / 3.6)
         } else {
             session.reset(seed)
         };

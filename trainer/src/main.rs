@@ -331,9 +331,9 @@ struct TrainArgs {
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
     brake_hold: u32,
     /// Exploring starts: this fraction of the training episodes starts at a
-    /// random point of the track at a random speed (0-200 km/h) instead of
-    /// on the grid; evaluations always start on the grid [default: 0.5 on
-    /// the simulator; an SCR server always starts on the grid: 0].
+    /// random point of the track at a random speed (--start-speed) instead
+    /// of on the grid; evaluations always start on the grid [default: 0.5
+    /// on the simulator; an SCR server always starts on the grid: 0].
     #[arg(long, value_parser = bot::parse_unit_interval)]
     random_starts: Option<f64>,
     /// Exploring starts fall linearly from --random-starts at step 0 to
@@ -341,6 +341,11 @@ struct TrainArgs {
     /// on grid starts only, the start every evaluation drives).
     #[arg(long, default_value_t = 1.0, value_parser = bot::parse_unit_interval)]
     random_starts_end: f64,
+    /// An exploring start's speed, drawn uniformly from LOW,HIGH km/h
+    /// (faster than the policy dares, it meets corners at speeds from which
+    /// only the car's full braking saves it)
+    #[arg(long, default_value = "0,200", value_parser = speed_range)]
+    start_speed: [f64; 2],
     /// OPGD: action refinement steps K through f_grad written into the
     /// model file (the runtime refines each action K times; evaluations
     /// drive with it; the paper's Figure 3). Measured over eight 5-seed
@@ -572,6 +577,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         policy_average: a.policy_average,
         random_starts: a.random_starts.unwrap_or(if a.env == "sim" { 0.5 } else { 0.0 }),
         random_starts_end: a.random_starts_end,
+        start_speed: a.start_speed,
         refine_steps: a.refine_steps,
         reward: a.reward,
         centre_weight: a.centre_weight,
@@ -589,6 +595,15 @@ fn spread_and_clip(value: &str) -> Result<[f64; 2], String> {
     match parsed[..] {
         [Some(spread), Some(clip)] => Ok([spread, clip]),
         _ => Err(format!("`{value}` is not SPREAD,CLIP (two numbers >= 0, say 0.2,0.5)")),
+    }
+}
+
+/// `LOW,HIGH` km/h, 0 <= LOW <= HIGH <= 400.
+fn speed_range(value: &str) -> Result<[f64; 2], String> {
+    let parsed: Vec<Option<f64>> = value.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| (0.0..=400.0).contains(v))).collect();
+    match parsed[..] {
+        [Some(low), Some(high)] if low <= high => Ok([low, high]),
+        _ => Err(format!("`{value}` is not LOW,HIGH (km/h, 0 <= LOW <= HIGH <= 400, say 0,300)")),
     }
 }
 

@@ -138,6 +138,9 @@ pub struct TrainConfig {
     /// end of a run practises the grid start that every evaluation drives.
     #[serde(default = "constant")]
     pub random_starts_end: f64,
+    /// The speeds of the exploring starts, km/h (`env::Rules::start_speed`).
+    #[serde(default = "env::default_start_speed")]
+    pub start_speed: [f64; 2],
     /// OPGD: action refinement steps K through f_grad that the exported
     /// model file asks the runtime for (the paper's Figure 3; evaluations
     /// during training drive with it too). Ignored without f_grad.
@@ -201,6 +204,7 @@ impl TrainConfig {
             stall_ticks: self.stall_ticks,
             edge: self.edge,
             random_starts: self.random_starts,
+            start_speed: self.start_speed,
             reward: self.reward,
             centre_weight: self.centre_weight,
             gearbox: self.gearbox,

@@ -124,6 +124,19 @@ fn exploring_starts_put_the_car_anywhere_at_speed_by_the_seed_alone() {
 }
 
 #[test]
+fn exploring_starts_draw_their_speed_from_the_range_asked_for() {
+    let mut env = env(Rules { random_starts: 1.0, start_speed: [220.0, 300.0], ..Rules::DDPG_KERAS_TORCS });
+    let speeds: Vec<f32> = (0..40)
+        .map(|seed| {
+            env.reset(seed).unwrap();
+            env.sensors().speed_x
+        })
+        .collect();
+    assert!(speeds.iter().all(|v| (218.0..=301.0).contains(v)), "{speeds:?}");
+    assert!(speeds.iter().any(|&v| v < 240.0) && speeds.iter().any(|&v| v > 280.0), "spread over the range: {speeds:?}");
+}
+
+#[test]
 fn exploring_starts_are_refused_on_an_scr_server() {
     let rules = Rules { random_starts: 0.5, ..Rules::DDPG_KERAS_TORCS };
     let err = trainer::env::ScrEnv::connect("127.0.0.1:9", None, rules).err().expect("refused");

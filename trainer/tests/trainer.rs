@@ -69,6 +69,7 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         policy_average: 0.0,
         random_starts: 0.0,
         random_starts_end: 1.0,
+        start_speed: trainer::env::START_SPEED_KMH,
         refine_steps: 0,
         reward: trainer::env::Reward::GymTorcs,
         centre_weight: 1.0,
@@ -815,24 +816,43 @@ fn a_layer_normed_critic_trains_resumes_exactly_and_stays_out_of_the_model_file(
     assert!(export::load(&plain, &mut weights).unwrap().network(Role::Q).is_some(), "a plain critic is exported");
 }
 
+/// `trainer train` on opgd-oval for 60 steps with `option value`; the
+/// process's output.
+fn train_cli_with(out: &std::path::Path, option: &str, value: &str) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
+        .args(["train", "--algo", "td3", "--track", "opgd-oval", "--steps", "60", "--learning-starts", "30"])
+        .args(["--hidden", "16,16", "--batch", "8", "--eval-every", "1000", "--quiet", option, value])
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// The run's config.json.
+fn run_config(out: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap()
+}
+
 #[test]
 fn the_target_noise_on_the_command_line_is_what_the_run_keeps() {
     let out = run_dir("target-noise-cli");
-    let train = |noise: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
-            .args(["train", "--algo", "td3", "--track", "opgd-oval", "--steps", "60", "--learning-starts", "30"])
-            .args(["--hidden", "16,16", "--batch", "8", "--eval-every", "1000", "--quiet", "--target-noise", noise])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap()
-    };
-    assert!(train("0.05,0.125").status.success());
-    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
-    assert_eq!(config["agent"]["td3_noise"], serde_json::json!([0.05, 0.125]));
+    assert!(train_cli_with(&out, "--target-noise", "0.05,0.125").status.success());
+    assert_eq!(run_config(&out)["agent"]["td3_noise"], serde_json::json!([0.05, 0.125]));
     for bad in ["0.1", "0.1,-1", "a,b", "0.1,0.2,0.3"] {
-        let refused = train(bad);
+        let refused = train_cli_with(&out, "--target-noise", bad);
         assert!(!refused.status.success(), "{bad}");
         assert!(String::from_utf8_lossy(&refused.stderr).contains("SPREAD,CLIP"), "{bad}");
+    }
+}
+
+#[test]
+fn the_start_speeds_on_the_command_line_are_what_the_run_keeps() {
+    let out = run_dir("start-speed-cli");
+    assert!(train_cli_with(&out, "--start-speed", "100,300").status.success());
+    assert_eq!(run_config(&out)["start_speed"], serde_json::json!([100.0, 300.0]));
+    for bad in ["300", "300,100", "10,-1", "0,500", "a,b"] {
+        let refused = train_cli_with(&out, "--start-speed", bad);
+        assert!(!refused.status.success(), "{bad}");
+        assert!(String::from_utf8_lossy(&refused.stderr).contains("LOW,HIGH"), "{bad}");
     }
 }
