@@ -152,6 +152,8 @@ fn bench_model() -> (Vec<u8>, String) {
         noise: trainer::noise::Noise::default(),
         grad_net: None,
         imitation_steps: 0,
+        teachers: None,
+        imitation_rounds: 1,
         eval_every: 0,
         eval_laps: 2,
         snapshots: false,

@@ -196,6 +196,11 @@ pub trait Env {
     /// ([`Rules::random_starts`], scheduled by the trainer). An SCR server
     /// always starts on the grid; its fraction is 0 and stays 0.
     fn set_random_starts(&mut self, fraction: f64);
+    /// Which of the environment's tracks the current episode drives (their
+    /// order as given; an SCR server has one).
+    fn track_index(&self) -> usize {
+        0
+    }
 
     /// One decision: `action` held for up to `ticks` ticks (fewer when the
     /// episode ends), the rewards summed.
@@ -401,6 +406,10 @@ impl Env for SimEnv {
 
     fn set_random_starts(&mut self, fraction: f64) {
         self.episode.rules.random_starts = fraction;
+    }
+
+    fn track_index(&self) -> usize {
+        self.session
     }
 }
 

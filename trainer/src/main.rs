@@ -389,6 +389,17 @@ struct TrainArgs {
     /// and the actor fitted to its actions (behaviour cloning) before RL.
     #[arg(long, default_value_t = 0)]
     imitate: u64,
+    /// Distillation: --imitate's teachers are specialists, one model file
+    /// per training track named TRACK.model in this folder (each trained
+    /// on its track alone, with the run's observation and gearbox), in
+    /// place of the built-in controller
+    #[arg(long)]
+    teachers: Option<PathBuf>,
+    /// Rounds of --imitate: after the first (the teacher drives), each
+    /// round drives the fitted actor for --imitate more steps, labelled by
+    /// the teacher, and refits on all of it (DAgger)
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=20))]
+    imitate_rounds: u32,
     /// Evaluate every N steps (--eval-laps laps of every training track with
     /// the runtime); the best goes to best.model, every result to
     /// evals.csv; 0 = never.
@@ -571,6 +582,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         },
         grad_net: a.grad_net.clone(),
         imitation_steps: a.imitate,
+        teachers: a.teachers.clone(),
+        imitation_rounds: a.imitate_rounds,
         eval_every: a.eval_every,
         eval_laps: a.eval_laps,
         snapshots: a.snapshots,

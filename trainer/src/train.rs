@@ -110,6 +110,18 @@ pub struct TrainConfig {
     /// to its actions (behaviour cloning); 0 = learn from scratch.
     #[serde(default)]
     pub imitation_steps: u64,
+    /// Distillation: the warm start's teachers are these specialists, one
+    /// model file per training track (`DIR/TRACK.model`), in place of the
+    /// built-in controller; each labels the states of its own track.
+    #[serde(default)]
+    pub teachers: Option<PathBuf>,
+    /// Rounds of the warm start: the first drives the teacher, each later
+    /// one drives the fitted actor for `imitation_steps` more steps, the
+    /// teacher labelling the states it reaches (DAgger, Ross et al. 2011:
+    /// a clone meets its own mistakes, which its teacher's driving never
+    /// shows it), and refits on everything gathered.
+    #[serde(default = "one")]
+    pub imitation_rounds: u32,
     /// Evaluate the policy (with the runtime, `eval_laps` laps of every
     /// training track) every this many steps and keep the best as
     /// `best.model`; 0 = never.
@@ -847,10 +859,32 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
     write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
 
-/// The warm start: the runtime's built-in controller drives (with the
-/// exploration noise on what it sends, so the data covers recoveries), every
-/// transition goes into the replay buffer, and the actor is regressed (MSE)
-/// onto the controller's clean actions. Returns the final MSE.
+/// The warm start's teachers: the specialists of `config.teachers`, one per
+/// training track in `config.tracks()` order, read and checked against the
+/// run (their observation and gearbox are the student's).
+fn read_teachers(config: &TrainConfig) -> Result<Vec<Vec<u8>>> {
+    let Some(dir) = &config.teachers else { return Ok(Vec::new()) };
+    anyhow::ensure!(config.env == "sim", "teachers label the embedded simulator's tracks (--env sim)");
+    let mut files = Vec::new();
+    for track in config.tracks() {
+        let path = dir.join(format!("{track}.model"));
+        let bytes = fs::read(&path).with_context(|| format!("no teacher for `{track}`: cannot read {}", path.display()))?;
+        let mut weights = vec![0.0; export::weights_needed(&bytes).with_context(|| format!("{}", path.display()))?];
+        let model = runtime::Model::load(&bytes, &mut weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
+        anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
+        files.push(bytes);
+    }
+    Ok(files)
+}
+
+/// The warm start: a teacher drives (the runtime's built-in controller, or
+/// each track's specialist with `config.teachers`), with the exploration
+/// noise on what it sends half the time so the data covers recoveries;
+/// every transition goes into the replay buffer, and the actor is regressed
+/// (MSE) onto the teacher's clean actions. Later rounds drive the actor
+/// instead, labelled by the teacher (see `imitation_rounds`). Returns the
+/// final MSE.
 fn imitate(
     agent: &mut dyn Agent,
     env: &mut dyn Env,
@@ -860,39 +894,67 @@ fn imitate(
     device: Device,
     quiet: bool,
 ) -> Result<f64> {
-    let teacher = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
+    let built_in = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
+    let files = read_teachers(config)?;
+    let mut weights: Vec<Vec<f32>> = files.iter().map(|b| export::weights_needed(b).map(|n| vec![0.0; n])).collect::<Result<_, _>>()?;
+    let specialists: Vec<runtime::Model> =
+        files.iter().zip(weights.iter_mut()).map(|(b, w)| runtime::Model::load(b, w).map_err(|e| anyhow::anyhow!("{e}"))).collect::<Result<_>>()?;
+    let mut scratch = runtime::policy::Scratch::default();
+    let dim = config.obs_spec.dim();
+    let mut teach = |env: &dyn Env, obs: &env::Obs| -> [f32; ACTION_DIM] {
+        match specialists.get(env.track_index()) {
+            Some(model) => model.policy_action(&obs[..dim], &mut scratch),
+            None => runtime::obs::clip_action(built_in.built_in(&env.sensors())),
+        }
+    };
     let mut states: Vec<f32> = Vec::new();
     let mut labels: Vec<f32> = Vec::new();
-    let mut obs = env.reset(config.seed ^ 0xB0B)?;
     let repeat = config.rules().action_repeat;
-    let mut bar = Reporter::new("imitation steps", config.imitation_steps, 0, quiet);
     let noise = Noise { start: 1.0, ..config.noise };
     let mut pulse = BrakePulse::default();
-    for k in 0..config.imitation_steps {
-        bar.position(k);
-        let clean = runtime::obs::clip_action(teacher.built_in(&env.sensors()));
-        // Half the time drive clean, half with noise: both kinds of state.
-        // (Full-strength noise, whatever the run's epsilon: narrow data makes
-        // a policy that cannot recover from its own small errors.)
-        let noisy = if (k / 500) % 2 == 0 { clean } else { noise.apply(clean, 0, rng, &mut pulse) };
-        let step = env.step_for(noisy, repeat)?;
-        replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
-        states.extend_from_slice(&obs[..config.obs_spec.dim()]);
-        labels.extend_from_slice(&clean);
-        obs = step.obs;
-        if step.terminated || step.truncated {
-            obs = env.reset(config.seed ^ (0xB0B + k))?;
+    let mut loss_value = 0.0;
+    for round in 0..config.imitation_rounds.max(1) as u64 {
+        // Round 0's seeds are the warm start's before rounds existed.
+        let seed = |k: u64| config.seed ^ (0xB0B + k) ^ (round << 40);
+        let mut obs = env.reset(seed(0))?;
+        let mut bar = Reporter::new(if round == 0 { "imitation steps" } else { "imitation steps, the actor driving" }, config.imitation_steps, 0, quiet);
+        for k in 0..config.imitation_steps {
+            bar.position(k);
+            let label = teach(env, &obs);
+            let driven = if round == 0 { label } else { agent.act(&obs, device) };
+            // Half the time drive clean, half with noise: both kinds of state.
+            // (Full-strength noise, whatever the run's epsilon: narrow data makes
+            // a policy that cannot recover from its own small errors.)
+            let noisy = if (k / 500) % 2 == 0 { driven } else { noise.apply(driven, 0, rng, &mut pulse) };
+            let step = env.step_for(noisy, repeat)?;
+            replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
+            states.extend_from_slice(&obs[..dim]);
+            labels.extend_from_slice(&label);
+            obs = step.obs;
+            if step.terminated || step.truncated {
+                obs = env.reset(seed(k))?;
+            }
         }
+        bar.finish();
+        loss_value = fit_actor(agent, &states, &labels, rng, device, quiet)?;
     }
+    agent.sync_actor_target();
+    Ok(loss_value)
+}
+
+/// Behaviour cloning: the actor regressed (MSE, Adam 1e-3, batches of
+/// 256) onto `labels` at `states`, some 20 passes over them. Returns the
+/// last batch's MSE.
+fn fit_actor(agent: &mut dyn Agent, states: &[f32], labels: &[f32], rng: &mut Rng, device: Device, quiet: bool) -> Result<f64> {
     let n = labels.len() / ACTION_DIM;
-    let x = Tensor::from_slice(&states).view([n as i64, -1]).to_device(device);
-    let y = Tensor::from_slice(&labels).view([n as i64, ACTION_DIM as i64]).to_device(device);
+    anyhow::ensure!(n > 0, "imitation gathered no steps");
+    let x = Tensor::from_slice(states).view([n as i64, -1]).to_device(device);
+    let y = Tensor::from_slice(labels).view([n as i64, ACTION_DIM as i64]).to_device(device);
     let params = agent.actor().parameters();
     let mut opt = crate::nets::Adam::new(&params, 1e-3);
     let mut loss_value = 0.0;
     let batch = 256.min(n);
     let fits = (20 * n / batch).max(200);
-    bar.finish();
     let mut bar = Reporter::new("imitation fits", fits as u64, 0, quiet);
     for fit in 0..fits {
         bar.position(fit as u64);
@@ -903,8 +965,6 @@ fn imitate(
         loss_value = loss.double_value(&[]);
     }
     bar.finish();
-    drop(params);
-    agent.sync_actor_target();
     Ok(loss_value)
 }
 

@@ -63,6 +63,8 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         noise: Noise::default(),
         grad_net: None,
         imitation_steps: 0,
+        teachers: None,
+        imitation_rounds: 1,
         eval_every: 0,
         eval_laps: 2,
         snapshots: false,
@@ -855,4 +857,81 @@ fn the_start_speeds_on_the_command_line_are_what_the_run_keeps() {
         assert!(!refused.status.success(), "{bad}");
         assert!(String::from_utf8_lossy(&refused.stderr).contains("LOW,HIGH"), "{bad}");
     }
+}
+
+/// A folder whose `TRACK.model` is the shipped specialist (power-band
+/// gearbox, ObsSpec v1): a teacher for distillation tests.
+fn teachers_dir(name: &str, track: &str) -> PathBuf {
+    let dir = run_dir(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/g-track-1.model"), dir.join(format!("{track}.model"))).unwrap();
+    dir
+}
+
+/// Mean |student - teacher| over the actions of 1,500 ticks of the
+/// teacher's own driving from g-track-1's grid.
+fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
+    use trainer::env::{Env, Rules, SimEnv};
+    let load = |bytes| {
+        let mut weights = vec![0.0; export::weights_needed(bytes).unwrap()];
+        (bytes, std::mem::take(&mut weights))
+    };
+    let ((sb, mut sw), (tb, mut tw)) = (load(student), load(teacher));
+    let (student, teacher) = (runtime::Model::load(sb, &mut sw).unwrap(), runtime::Model::load(tb, &mut tw).unwrap());
+    let track = std::sync::Arc::new(sim::Track::load("g-track-1").unwrap());
+    let mut env = SimEnv::new(track, Rules { gearbox: export::Gearbox::PowerBand, ..Rules::DDPG_KERAS_TORCS });
+    let (mut obs, mut scratch, mut gap) = (env.reset(1).unwrap(), Scratch::default(), 0.0);
+    let dim = ObsSpec::V1.dim();
+    for _ in 0..1500 {
+        let (a, b) = (teacher.policy_action(&obs[..dim], &mut scratch), student.policy_action(&obs[..dim], &mut scratch));
+        gap += a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0;
+        obs = env.step(a).unwrap().obs;
+    }
+    gap / 1500.0
+}
+
+#[test]
+fn distillation_fits_the_actor_to_each_tracks_teacher() {
+    let teachers = teachers_dir("teachers", "g-track-1");
+    let teacher = read(&teachers.join("g-track-1.model"));
+    let config = |imitation_steps, rounds| TrainConfig {
+        track: "g-track-1".into(),
+        gearbox: export::Gearbox::PowerBand,
+        max_episode_ticks: 1500,
+        learning_starts: 1000,
+        imitation_steps,
+        imitation_rounds: rounds,
+        teachers: Some(teachers.clone()),
+        agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
+        ..small(Algo::Td3, 20)
+    };
+    let student = |name, imitation_steps, rounds| {
+        let out = run_dir(name);
+        train(&config(imitation_steps, rounds), &out, false, Device::Cpu, true).unwrap();
+        read(&out.join("policy.model"))
+    };
+    let fresh = action_gap(&student("untaught", 0, 1), &teacher);
+    let taught = action_gap(&student("taught", 3000, 1), &teacher);
+    assert!(taught < 0.5 * fresh, "the student acts like its teacher: {taught} against {fresh} untaught");
+    // A second round drives the student itself, and refits on both rounds.
+    let dagger = student("dagger", 3000, 2);
+    assert!(action_gap(&dagger, &teacher) < 0.5 * fresh);
+    assert_ne!(dagger, student("taught-again", 3000, 1));
+}
+
+#[test]
+fn distillation_refuses_a_missing_or_mismatched_teacher() {
+    let teachers = teachers_dir("teachers-wrong", "g-track-1");
+    let config = |track: &str, gearbox| TrainConfig {
+        track: track.into(),
+        gearbox,
+        imitation_steps: 100,
+        teachers: Some(teachers.clone()),
+        ..small(Algo::Td3, 20)
+    };
+    let refused = |config: TrainConfig| format!("{:#}", train(&config, &run_dir("refused-teacher"), false, Device::Cpu, true).unwrap_err());
+    let missing = refused(config("g-track-1,opgd-oval", export::Gearbox::PowerBand));
+    assert!(missing.contains("no teacher for `opgd-oval`"), "{missing}");
+    let gearbox = refused(config("g-track-1", export::Gearbox::CurrentGearRpm));
+    assert!(gearbox.contains("shifts with PowerBand"), "{gearbox}");
 }
