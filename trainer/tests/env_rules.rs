@@ -340,3 +340,17 @@ fn damage_ends_the_episode_only_when_the_rules_say_so() {
     assert_eq!(same_tick, tick, "the same drive");
     assert!(!first_damage.terminated && first_damage.reward == reward(&first_damage.sensors), "without the rule damage goes on");
 }
+
+#[test]
+fn the_track_index_names_the_track_each_episode_drives() {
+    let tracks: Vec<_> = ["opgd-oval", "opgd-speedway", "g-track-1"].iter().map(|t| Arc::new(sim::Track::load(t).unwrap())).collect();
+    let names: Vec<String> = tracks.iter().map(|t| t.name.clone()).collect();
+    let mut env = SimEnv::on_tracks(tracks, Rules::DDPG_KERAS_TORCS);
+    let mut seen = [false; 3];
+    for seed in 0..30 {
+        env.reset(seed).unwrap();
+        assert_eq!(env.track().name, names[env.track_index()], "seed {seed}");
+        seen[env.track_index()] = true;
+    }
+    assert_eq!(seen, [true; 3], "every track drawn in 30 episodes");
+}
