@@ -370,8 +370,10 @@ impl Env for SimEnv {
             let half_width = track.segments[track.segment_at(dist)].width / 2.0;
             // Within the middle half of the track, heading along it.
             let to_middle = (2.0 * draw.next_f64() - 1.0) * half_width / 2.0;
+            // In m/s as low + draw * span: with the default range, the very
+            // speeds (to the bit) that runs before the range existed drew.
             let [low, high] = self.episode.rules.start_speed;
-            session.reset_rolling(seed, dist, to_middle, (low + draw.next_f64() * (high - low)) / 3.6)
+            session.reset_rolling(seed, dist, to_middle, low / 3.6 + draw.next_f64() * ((high - low) / 3.6))
         } else {
             session.reset(seed)
         };
