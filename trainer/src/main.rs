@@ -602,22 +602,24 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
     }
 }
 
+/// Two comma-separated numbers, each passing `valid`.
+fn two_numbers(value: &str, valid: impl Fn(f64) -> bool) -> Option<[f64; 2]> {
+    match value.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| valid(*v))).collect::<Vec<_>>()[..] {
+        [Some(a), Some(b)] => Some([a, b]),
+        _ => None,
+    }
+}
+
 /// `SPREAD,CLIP`, both numbers >= 0.
 fn spread_and_clip(value: &str) -> Result<[f64; 2], String> {
-    let parsed: Vec<Option<f64>> = value.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| v.is_finite() && *v >= 0.0)).collect();
-    match parsed[..] {
-        [Some(spread), Some(clip)] => Ok([spread, clip]),
-        _ => Err(format!("`{value}` is not SPREAD,CLIP (two numbers >= 0, say 0.2,0.5)")),
-    }
+    two_numbers(value, |v| v.is_finite() && v >= 0.0).ok_or_else(|| format!("`{value}` is not SPREAD,CLIP (two numbers >= 0, say 0.2,0.5)"))
 }
 
 /// `LOW,HIGH` km/h, 0 <= LOW <= HIGH <= 400.
 fn speed_range(value: &str) -> Result<[f64; 2], String> {
-    let parsed: Vec<Option<f64>> = value.split(',').map(|v| v.trim().parse::<f64>().ok().filter(|v| (0.0..=400.0).contains(v))).collect();
-    match parsed[..] {
-        [Some(low), Some(high)] if low <= high => Ok([low, high]),
-        _ => Err(format!("`{value}` is not LOW,HIGH (km/h, 0 <= LOW <= HIGH <= 400, say 0,300)")),
-    }
+    two_numbers(value, |v| (0.0..=400.0).contains(&v))
+        .filter(|[low, high]| low <= high)
+        .ok_or_else(|| format!("`{value}` is not LOW,HIGH (km/h, 0 <= LOW <= HIGH <= 400, say 0,300)"))
 }
 
 fn obs_spec(version: &str) -> Result<runtime::obs::ObsSpec, String> {

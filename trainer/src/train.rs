@@ -859,23 +859,30 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
     write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
 
-/// The warm start's teachers: the specialists of `config.teachers`, one per
-/// training track in `config.tracks()` order, read and checked against the
-/// run (their observation and gearbox are the student's).
-fn read_teachers(config: &TrainConfig) -> Result<Vec<Vec<u8>>> {
+/// The warm start's teacher files: `config.teachers/TRACK.model` for each
+/// training track, in `config.tracks()` order (none without teachers).
+fn teacher_files(config: &TrainConfig) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let Some(dir) = &config.teachers else { return Ok(Vec::new()) };
     anyhow::ensure!(config.env == "sim", "teachers label the embedded simulator's tracks (--env sim)");
-    let mut files = Vec::new();
-    for track in config.tracks() {
-        let path = dir.join(format!("{track}.model"));
-        let bytes = fs::read(&path).with_context(|| format!("no teacher for `{track}`: cannot read {}", path.display()))?;
-        let mut weights = vec![0.0; export::weights_needed(&bytes).with_context(|| format!("{}", path.display()))?];
-        let model = runtime::Model::load(&bytes, &mut weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-        anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
-        anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
-        files.push(bytes);
-    }
-    Ok(files)
+    config
+        .tracks()
+        .iter()
+        .map(|track| {
+            let path = dir.join(format!("{track}.model"));
+            let bytes = fs::read(&path).with_context(|| format!("no teacher for `{track}`: cannot read {}", path.display()))?;
+            Ok((path, bytes))
+        })
+        .collect()
+}
+
+/// Loads a teacher into `weights` (sized here) and checks it against the
+/// run: its observation and gearbox must be the student's.
+fn load_teacher<'a>(config: &TrainConfig, path: &Path, bytes: &'a [u8], weights: &'a mut Vec<f32>) -> Result<runtime::Model<'a>> {
+    *weights = vec![0.0; export::weights_needed(bytes).with_context(|| format!("{}", path.display()))?];
+    let model = runtime::Model::load(bytes, weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
+    anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
+    Ok(model)
 }
 
 /// The warm start: a teacher drives (the runtime's built-in controller, or
@@ -895,10 +902,10 @@ fn imitate(
     quiet: bool,
 ) -> Result<f64> {
     let built_in = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
-    let files = read_teachers(config)?;
-    let mut weights: Vec<Vec<f32>> = files.iter().map(|b| export::weights_needed(b).map(|n| vec![0.0; n])).collect::<Result<_, _>>()?;
+    let files = teacher_files(config)?;
+    let mut weights = vec![Vec::new(); files.len()];
     let specialists: Vec<runtime::Model> =
-        files.iter().zip(weights.iter_mut()).map(|(b, w)| runtime::Model::load(b, w).map_err(|e| anyhow::anyhow!("{e}"))).collect::<Result<_>>()?;
+        files.iter().zip(weights.iter_mut()).map(|((path, bytes), w)| load_teacher(config, path, bytes, w)).collect::<Result<_>>()?;
     let mut scratch = runtime::policy::Scratch::default();
     let dim = config.obs_spec.dim();
     let mut teach = |env: &dyn Env, obs: &env::Obs| -> [f32; ACTION_DIM] {

@@ -872,10 +872,7 @@ fn teachers_dir(name: &str, track: &str) -> PathBuf {
 /// teacher's own driving from g-track-1's grid.
 fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
     use trainer::env::{Env, Rules, SimEnv};
-    let load = |bytes| {
-        let mut weights = vec![0.0; export::weights_needed(bytes).unwrap()];
-        (bytes, std::mem::take(&mut weights))
-    };
+    let load = |bytes| (bytes, vec![0.0; export::weights_needed(bytes).unwrap()]);
     let ((sb, mut sw), (tb, mut tw)) = (load(student), load(teacher));
     let (student, teacher) = (runtime::Model::load(sb, &mut sw).unwrap(), runtime::Model::load(tb, &mut tw).unwrap());
     let track = std::sync::Arc::new(sim::Track::load("g-track-1").unwrap());
