@@ -154,6 +154,8 @@ fn bench_model() -> (Vec<u8>, String) {
         imitation_steps: 0,
         teachers: None,
         imitation_rounds: 1,
+        imitation_anneal: false,
+        imitation_passes: 20,
         eval_every: 0,
         eval_laps: 2,
         snapshots: false,

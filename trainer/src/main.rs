@@ -400,6 +400,14 @@ struct TrainArgs {
     /// the teacher, and refits on all of it (DAgger)
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=20))]
     imitate_rounds: u32,
+    /// Each refit of --imitate lowers its learning rate from 1e-3 to 1e-5
+    /// along a cosine (default: 1e-3 throughout), for a closer fit
+    #[arg(long)]
+    imitate_anneal: bool,
+    /// Passes of each --imitate refit over everything gathered so far (a
+    /// refit starts from the last round's actor, so later rounds need fewer)
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100))]
+    imitate_passes: u32,
     /// Evaluate every N steps (--eval-laps laps of every training track with
     /// the runtime); the best goes to best.model, every result to
     /// evals.csv; 0 = never.
@@ -584,6 +592,8 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         imitation_steps: a.imitate,
         teachers: a.teachers.clone(),
         imitation_rounds: a.imitate_rounds,
+        imitation_anneal: a.imitate_anneal,
+        imitation_passes: a.imitate_passes,
         eval_every: a.eval_every,
         eval_laps: a.eval_laps,
         snapshots: a.snapshots,

@@ -122,6 +122,15 @@ pub struct TrainConfig {
     /// shows it), and refits on everything gathered.
     #[serde(default = "one")]
     pub imitation_rounds: u32,
+    /// Each refit's learning rate falls from 1e-3 to 1e-5 along a cosine
+    /// instead of staying at 1e-3: the last batches settle on the data
+    /// instead of jittering about it.
+    #[serde(default)]
+    pub imitation_anneal: bool,
+    /// Passes of each refit over everything gathered (some 20 with the
+    /// minimum of 200 batches).
+    #[serde(default = "twenty")]
+    pub imitation_passes: u32,
     /// Evaluate the policy (with the runtime, `eval_laps` laps of every
     /// training track) every this many steps and keep the best as
     /// `best.model`; 0 = never.
@@ -192,6 +201,10 @@ pub struct TrainConfig {
 
 fn one() -> u32 {
     1
+}
+
+fn twenty() -> u32 {
+    20
 }
 
 fn two() -> u32 {
@@ -943,16 +956,17 @@ fn imitate(
             }
         }
         bar.finish();
-        loss_value = fit_actor(agent, &states, &labels, rng, device, quiet)?;
+        loss_value = fit_actor(agent, &states, &labels, config, rng, device, quiet)?;
     }
     agent.sync_actor_target();
     Ok(loss_value)
 }
 
-/// Behaviour cloning: the actor regressed (MSE, Adam 1e-3, batches of
-/// 256) onto `labels` at `states`, some 20 passes over them. Returns the
-/// last batch's MSE.
-fn fit_actor(agent: &mut dyn Agent, states: &[f32], labels: &[f32], rng: &mut Rng, device: Device, quiet: bool) -> Result<f64> {
+/// Behaviour cloning: the actor regressed (MSE, Adam 1e-3, or falling to
+/// 1e-5 with `imitation_anneal`, batches of 256) onto `labels` at
+/// `states`, `imitation_passes` passes over them. Returns the last batch's
+/// MSE.
+fn fit_actor(agent: &mut dyn Agent, states: &[f32], labels: &[f32], config: &TrainConfig, rng: &mut Rng, device: Device, quiet: bool) -> Result<f64> {
     let n = labels.len() / ACTION_DIM;
     anyhow::ensure!(n > 0, "imitation gathered no steps");
     let x = Tensor::from_slice(states).view([n as i64, -1]).to_device(device);
@@ -961,10 +975,14 @@ fn fit_actor(agent: &mut dyn Agent, states: &[f32], labels: &[f32], rng: &mut Rn
     let mut opt = crate::nets::Adam::new(&params, 1e-3);
     let mut loss_value = 0.0;
     let batch = 256.min(n);
-    let fits = (20 * n / batch).max(200);
+    let fits = (config.imitation_passes as usize * n / batch).max(200);
     let mut bar = Reporter::new("imitation fits", fits as u64, 0, quiet);
     for fit in 0..fits {
         bar.position(fit as u64);
+        if config.imitation_anneal {
+            let (high, low) = (1e-3, 1e-5);
+            opt.lr = low + (high - low) * 0.5 * (1.0 + (std::f64::consts::PI * fit as f64 / fits as f64).cos());
+        }
         let idx: Vec<i64> = (0..batch).map(|_| rng.below(n) as i64).collect();
         let idx = Tensor::from_slice(&idx).to_device(device);
         let loss = agent.actor().forward(&x.index_select(0, &idx)).mse_loss(&y.index_select(0, &idx), tch::Reduction::Mean);

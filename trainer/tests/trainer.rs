@@ -65,6 +65,8 @@ fn small(algo: Algo, steps: u64) -> TrainConfig {
         imitation_steps: 0,
         teachers: None,
         imitation_rounds: 1,
+        imitation_anneal: false,
+        imitation_passes: 20,
         eval_every: 0,
         eval_laps: 2,
         snapshots: false,
@@ -859,6 +861,17 @@ fn the_start_speeds_on_the_command_line_are_what_the_run_keeps() {
     }
 }
 
+#[test]
+fn the_imitation_passes_on_the_command_line_are_what_the_run_keeps() {
+    let out = run_dir("imitate-passes-cli");
+    assert!(train_cli_with(&out, "--imitate-passes", "5").status.success());
+    assert_eq!(run_config(&out)["imitation_passes"], serde_json::json!(5));
+    assert_eq!(run_config(&out)["imitation_anneal"], serde_json::json!(false));
+    for bad in ["0", "101", "a"] {
+        assert!(!train_cli_with(&out, "--imitate-passes", bad).status.success(), "{bad}");
+    }
+}
+
 /// A folder whose `TRACK.model` is the shipped specialist (power-band
 /// gearbox, ObsSpec v1): a teacher for distillation tests.
 fn teachers_dir(name: &str, track: &str) -> PathBuf {
@@ -891,22 +904,25 @@ fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
 fn distillation_fits_the_actor_to_each_tracks_teacher() {
     let teachers = teachers_dir("teachers", "g-track-1");
     let teacher = read(&teachers.join("g-track-1.model"));
-    let config = |imitation_steps, rounds| TrainConfig {
+    let config = |imitation_steps, rounds, (anneal, passes)| TrainConfig {
         track: "g-track-1".into(),
         gearbox: export::Gearbox::PowerBand,
         max_episode_ticks: 1500,
         learning_starts: 1000,
         imitation_steps,
         imitation_rounds: rounds,
+        imitation_anneal: anneal,
+        imitation_passes: passes,
         teachers: Some(teachers.clone()),
         agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
         ..small(Algo::Td3, 20)
     };
-    let student = |name, imitation_steps, rounds| {
+    let student_fitted = |name, imitation_steps, rounds, fit| {
         let out = run_dir(name);
-        train(&config(imitation_steps, rounds), &out, false, Device::Cpu, true).unwrap();
+        train(&config(imitation_steps, rounds, fit), &out, false, Device::Cpu, true).unwrap();
         read(&out.join("policy.model"))
     };
+    let student = |name, imitation_steps, rounds| student_fitted(name, imitation_steps, rounds, (false, 20));
     let fresh = action_gap(&student("untaught", 0, 1), &teacher);
     let taught = action_gap(&student("taught", 3000, 1), &teacher);
     assert!(taught < 0.5 * fresh, "the student acts like its teacher: {taught} against {fresh} untaught");
@@ -914,6 +930,13 @@ fn distillation_fits_the_actor_to_each_tracks_teacher() {
     let dagger = student("dagger", 3000, 2);
     assert!(action_gap(&dagger, &teacher) < 0.5 * fresh);
     assert_ne!(dagger, student("taught-again", 3000, 1));
+    // More passes fit closer; a falling learning rate fits otherwise, still close.
+    let more = student_fitted("60-passes", 3000, 1, (false, 60));
+    let more_gap = action_gap(&more, &teacher);
+    assert!(more_gap < 0.7 * taught, "60 passes {more_gap} against 20 passes {taught}");
+    let annealed = student_fitted("annealed", 3000, 1, (true, 60));
+    assert!(action_gap(&annealed, &teacher) < 0.5 * fresh);
+    assert_ne!(annealed, more);
 }
 
 #[test]
