@@ -127,8 +127,8 @@ pub struct TrainConfig {
     /// instead of jittering about it.
     #[serde(default)]
     pub imitation_anneal: bool,
-    /// Passes of each refit over everything gathered (some 20 with the
-    /// minimum of 200 batches).
+    /// Passes of each refit over everything gathered (20 before the
+    /// option; a refit is at least 200 batches).
     #[serde(default = "twenty")]
     pub imitation_passes: u32,
     /// Evaluate the policy (with the runtime, `eval_laps` laps of every
