@@ -7,19 +7,28 @@ FUZZ_SECONDS ?= 60
 NO_STD_TARGET := thumbv7em-none-eabi
 
 # libtorch for the trainer: tch 0.27 wants exactly torch 2.15.0, from PyPI
-# into a project-local virtualenv; torch-sys finds it through `python`
-# (LIBTORCH_USE_PYTORCH) and the trainer's build.rs bakes in the rpath.
+# into a project-local virtualenv. Without a CUDA GPU only the torch wheel
+# and the two CUDA runtime libraries libtorch_cpu links against are
+# installed (1.3 GB; the wheel's CUDA dependencies add 4.6 GB that only a
+# GPU uses); `nvidia-smi` answering, or `make torch-full`, installs them all.
+# torch-sys finds the libraries through LIBTORCH (a folder of links into the
+# wheel, with the build-version file its version check reads) and the
+# trainer's build.rs bakes that folder into the rpath.
 TORCH_VERSION := 2.15.0
+CUDA_RUNTIME_VERSION := 13.2.86
 VENV := $(CURDIR)/.venv
 export VIRTUAL_ENV := $(VENV)
 export PATH := $(VENV)/bin:$(PATH)
-export LIBTORCH_USE_PYTORCH := 1
-TORCH_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
+export LIBTORCH := $(VENV)/libtorch
+unexport LIBTORCH_USE_PYTORCH
+PIP := $(VENV)/bin/pip install -q --disable-pip-version-check --no-cache-dir
+TORCH_STAMP := $(LIBTORCH)/build-version
+TORCH_FULL_STAMP := $(VENV)/.torch-$(TORCH_VERSION)
 # Ray Tune for `trainer sweep`, into the same virtualenv.
 RAY_VERSION := 2.61.0
 RAY_STAMP := $(VENV)/.ray-$(RAY_VERSION)
 
-.PHONY: help setup torch ray fonts torcs test check-no-std lint fuzz bench demo
+.PHONY: help setup venv torch torch-full ray fonts torcs test check-no-std lint fuzz bench demo
 
 help:
 	@echo "make demo    train OPGD, export, drive 2 laps with the bot against sim serve"
@@ -29,23 +38,39 @@ help:
 	@echo "make fuzz    each fuzz target for $(FUZZ_SECONDS) s"
 
 torch: $(TORCH_STAMP)
+torch-full: $(TORCH_FULL_STAMP)
 
-$(TORCH_STAMP):
+venv:
 	@command -v python3 >/dev/null || { apt-get update -qq && apt-get install -y -qq python3 python3-venv; }
-	test -x $(VENV)/bin/python || python3 -m venv $(VENV) || \
+	@test -x $(VENV)/bin/python || python3 -m venv $(VENV) || \
 	  { apt-get update -qq && apt-get install -y -qq python3-venv && python3 -m venv $(VENV); }
-	$(VENV)/bin/pip install -q --disable-pip-version-check torch==$(TORCH_VERSION)
+
+$(TORCH_STAMP): | venv
+	@if nvidia-smi -L >/dev/null 2>&1; then $(MAKE) --no-print-directory torch-full; else \
+	  echo "pip: torch $(TORCH_VERSION), CPU libraries only (no CUDA GPU here)"; \
+	  $(PIP) --no-deps torch==$(TORCH_VERSION) nvidia-cuda-runtime==$(CUDA_RUNTIME_VERSION) \
+	    nvidia-cuda-cupti==$(CUDA_RUNTIME_VERSION); fi
+	@wheel=$$($(VENV)/bin/python -c 'import importlib.util as u; print(u.find_spec("torch").submodule_search_locations[0])') && \
+	  mkdir -p $(LIBTORCH) && ln -sfn $$wheel/include $(LIBTORCH)/include && ln -sfn $$wheel/lib $(LIBTORCH)/lib
+	echo $(TORCH_VERSION) > $@
+
+# The whole wheel, importable from Python: a GPU, and `make bench`'s PyTorch
+# reference.
+$(TORCH_FULL_STAMP): | venv
+	$(PIP) torch==$(TORCH_VERSION)
 	touch $@
 
 ray: $(RAY_STAMP)
 
-$(RAY_STAMP): $(TORCH_STAMP)
-	$(VENV)/bin/pip install -q --disable-pip-version-check "ray[tune]==$(RAY_VERSION)"
+$(RAY_STAMP): | venv
+	$(PIP) "ray[tune]==$(RAY_VERSION)"
 	touch $@
 
 # Toolchain pieces: the bare-metal target (the no_std proof), clippy, a C++
-# compiler for libFuzzer, cargo-fuzz, and torch for the trainer.
-setup: torch ray
+# compiler for libFuzzer, cargo-fuzz, and torch for the trainer (after Ray:
+# pip's check of Ray's install would list the CUDA packages a CPU-only torch
+# leaves out).
+setup: ray torch
 	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup first" >&2; exit 1; }
 	@rustup target list --installed | grep -qx $(NO_STD_TARGET) || rustup target add $(NO_STD_TARGET)
 	@$(CARGO) clippy --version >/dev/null 2>&1 || rustup component add clippy
@@ -97,7 +122,7 @@ lint:
 fuzz: setup
 	scripts/fuzz.sh $(FUZZ_SECONDS)
 
-bench: setup
+bench: setup torch-full
 	$(CARGO) bench -p tests --bench tick
 	$(CARGO) bench -p sim --bench step
 	$(CARGO) bench -p tests --bench udp

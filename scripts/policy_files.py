@@ -38,8 +38,10 @@ def build(packages):
     in: the trainer links libtorch from the project's .venv (`make setup`),
     as the Makefile builds it."""
     venv = os.path.join(ROOT, ".venv")
-    env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH_USE_PYTORCH="1",
+    env = dict(os.environ, VIRTUAL_ENV=venv, LIBTORCH=os.path.join(venv, "libtorch"),
                PATH=os.path.join(venv, "bin") + os.pathsep + os.environ.get("PATH", ""))
+    # torch-sys would try it first, and a CPU-only torch does not import.
+    env.pop("LIBTORCH_USE_PYTORCH", None)
     cmd = ["cargo", "build", "-q", "--release"] + [arg for p in packages for arg in ("-p", p)]
     subprocess.run(cmd, check=True, cwd=ROOT, env=env)
     return env

@@ -4,13 +4,17 @@
 //! the project's Python has no Ray, unless OPGD_REQUIRE_RAY is set (`make
 //! test`). The sweeps run one at a time: each starts a Ray of its own.
 
+mod common;
+
 use std::{
     collections::BTreeSet,
-    path::{Path, PathBuf},
+    path::Path,
     process::{Command, Stdio},
     sync::Mutex,
     time::{Duration, Instant},
 };
+
+use common::ScratchPath;
 
 static ONE_RAY_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -29,10 +33,8 @@ fn one_ray() -> Option<std::sync::MutexGuard<'static, ()>> {
     ray_available().then_some(guard)
 }
 
-fn sweep_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("trainer-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+fn sweep_dir(name: &str) -> ScratchPath {
+    ScratchPath::new("trainer-sweep", name)
 }
 
 /// A sweep of tiny runs on opgd-oval: `steps` steps, small networks, one
@@ -93,7 +95,7 @@ fn asha_stops_poor_trials_early() {
     // take seconds, long enough for Tune's stop to reach a trial cut at a
     // rung of 100 or 200 steps (a whole run of 400 steps took 0.4 s on CI,
     // over before the stop arrived).
-    let file = out.with_extension("toml");
+    let file = sweep_dir("asha.toml");
     std::fs::write(&file, "[grid]\nmax_episode_ticks = [400, 20]\nseed = [0, 1, 2]\n").unwrap();
     let args = ["--algos", "ddpg", "--file", file.to_str().unwrap(), "--random-starts", "0", "--scheduler", "asha", "--metric", "length", "--grace-steps", "100"];
     let steps = 4000;

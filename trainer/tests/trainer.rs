@@ -2,10 +2,14 @@
 //! OPGD's pieces do what the paper says, runs repeat and resume bit for bit,
 //! and every algorithm exports a model the runtime loads.
 
+mod common;
+
 use std::{
-    path::{Path, PathBuf},
+    path::Path,
     sync::{Mutex, MutexGuard},
 };
+
+use common::ScratchPath;
 
 use runtime::{
     obs::{ObsSpec, OBS_DIM},
@@ -38,10 +42,8 @@ fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, quiet: 
     trainer::train::train(config, out, resume, device, quiet)
 }
 
-fn run_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("trainer-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+fn run_dir(name: &str) -> ScratchPath {
+    ScratchPath::new("trainer-test", name)
 }
 
 fn small(algo: Algo, steps: u64) -> TrainConfig {
@@ -277,7 +279,7 @@ fn resume_continues_exactly() {
 /// resume with `other` settings that must be refused; asserts that both
 /// runs wrote the same metrics and model file. Returns the whole run's
 /// folder, its model file and the refusal.
-fn resumed_alike(name: &str, config: impl Fn(u64) -> TrainConfig, other: TrainConfig) -> (PathBuf, Vec<u8>, String) {
+fn resumed_alike(name: &str, config: impl Fn(u64) -> TrainConfig, other: TrainConfig) -> (ScratchPath, Vec<u8>, String) {
     tch::set_num_threads(1);
     let (whole, split) = (run_dir(&format!("whole-{name}")), run_dir(&format!("split-{name}")));
     train(&config(1000), &whole, false, Device::Cpu, true).unwrap();
@@ -293,7 +295,7 @@ fn resumed_alike(name: &str, config: impl Fn(u64) -> TrainConfig, other: TrainCo
 /// A TD3 run of ObsSpec `spec` resumes exactly, refuses to resume as v1,
 /// and exports a model of its spec: the run folder, the model file and
 /// the run's config by steps.
-fn spec_resumes_and_exports(spec: ObsSpec) -> (PathBuf, Vec<u8>, impl Fn(u64) -> TrainConfig) {
+fn spec_resumes_and_exports(spec: ObsSpec) -> (ScratchPath, Vec<u8>, impl Fn(u64) -> TrainConfig) {
     let config = move |steps| TrainConfig { obs_spec: spec, eval_every: 500, ..small(Algo::Td3, steps) };
     let version = spec.version();
     let (whole, bytes, v1) = resumed_alike(&format!("v{version}"), config, small(Algo::Td3, 1000));
@@ -618,11 +620,12 @@ fn compare_in_two_processes_summarises_every_run() {
 
 #[test]
 fn compare_killed_leaves_no_training_process_behind() {
+    let out = run_dir("compare-killed");
     let mut compare = std::process::Command::new(env!("CARGO_BIN_EXE_trainer"))
         .args(["compare", "--algos", "opgd", "--seeds", "2", "--jobs", "2", "--steps", "100000", "--track", "opgd-oval"])
         .args(["--hidden", "32,32", "--batch", "16"])
         .arg("--out")
-        .arg(run_dir("compare-killed"))
+        .arg(&out)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -874,7 +877,7 @@ fn the_imitation_passes_on_the_command_line_are_what_the_run_keeps() {
 
 /// A folder whose `TRACK.model` is the shipped specialist (power-band
 /// gearbox, ObsSpec v1): a teacher for distillation tests.
-fn teachers_dir(name: &str, track: &str) -> PathBuf {
+fn teachers_dir(name: &str, track: &str) -> ScratchPath {
     let dir = run_dir(name);
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/g-track-1.model"), dir.join(format!("{track}.model"))).unwrap();
@@ -913,7 +916,7 @@ fn distillation_fits_the_actor_to_each_tracks_teacher() {
         imitation_rounds: rounds,
         imitation_anneal: anneal,
         imitation_passes: passes,
-        teachers: Some(teachers.clone()),
+        teachers: Some(teachers.to_path_buf()),
         agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
         ..small(Algo::Td3, 20)
     };
@@ -946,7 +949,7 @@ fn distillation_refuses_a_missing_or_mismatched_teacher() {
         track: track.into(),
         gearbox,
         imitation_steps: 100,
-        teachers: Some(teachers.clone()),
+        teachers: Some(teachers.to_path_buf()),
         ..small(Algo::Td3, 20)
     };
     let refused = |config: TrainConfig| format!("{:#}", train(&config, &run_dir("refused-teacher"), false, Device::Cpu, true).unwrap_err());
