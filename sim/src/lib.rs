@@ -7,11 +7,13 @@
 //! * [`track`]: geometry, projection, rangefinders;
 //! * [`car`]: the dynamics;
 //! * [`session`]: a race in process with every SCR sensor;
+//! * [`planner`]: a driver that plans from the whole track (a teacher);
 //! * [`reference`]: the controller of the real captures;
 //! * [`rng`]: the seedable generator behind noise (and the trainer's);
 //! * [`server`]: the SCR UDP server.
 pub mod car;
 pub mod params;
+pub mod planner;
 pub mod reference;
 pub mod rng;
 pub mod server;

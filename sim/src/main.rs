@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use sim::{
     car::{CarParams, CarSpec},
     params::ParamsError,
+    planner::{Plan, PlannerConfig},
     server::{RaceReport, Server, ServerConfig},
     track::{torcs_data_dir, BUNDLED_TRACKS},
     Session, SessionConfig, Track,
@@ -26,6 +27,10 @@ struct Cli {
 enum Command {
     /// Serve a race over the SCR protocol (car i on UDP port PORT+i).
     Serve(ServeArgs),
+    /// Plan each track from its geometry, learn its speeds by driving it,
+    /// and print the learned plan's laps (sim::planner: a teacher that
+    /// knows the track).
+    Plan(PlanArgs),
     /// List the tracks this simulator can load.
     Tracks {
         /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
@@ -78,6 +83,82 @@ struct ServeArgs {
     json: bool,
 }
 
+#[derive(clap::Args, Debug)]
+struct PlanArgs {
+    /// Tracks, comma-separated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    tracks: Vec<String>,
+    /// The tyres' friction coefficient (lateral grip GRIP x g at low speed).
+    #[arg(long, default_value_t = PlannerConfig::default().grip)]
+    grip: f64,
+    /// The downforce's grip per (m/s)^2, over g.
+    #[arg(long, default_value_t = PlannerConfig::default().aero)]
+    aero: f64,
+    /// The planned deceleration without downforce, m/s^2.
+    #[arg(long, default_value_t = PlannerConfig::default().brake)]
+    brake: f64,
+    /// Metres the line keeps from each edge.
+    #[arg(long, default_value_t = PlannerConfig::default().margin)]
+    margin: f64,
+    /// Learning rounds at most (0: the plan as computed).
+    #[arg(long, default_value_t = PlannerConfig::default().rounds)]
+    rounds: u32,
+    /// Laps of each drive.
+    #[arg(long, default_value_t = PlannerConfig::default().laps)]
+    laps: u32,
+    /// Print JSON: the settings and each track's learned drive
+    /// (`scripts/pick_teachers.py --plans` reads it).
+    #[arg(long)]
+    json: bool,
+}
+
+fn plan(args: PlanArgs) -> Result<()> {
+    let config = PlannerConfig { grip: args.grip, aero: args.aero, brake: args.brake, margin: args.margin, rounds: args.rounds, laps: args.laps };
+    config.check().map_err(anyhow::Error::msg)?;
+    let (mut clean, mut summed, mut rows) = (0, 0.0, Vec::new());
+    for name in &args.tracks {
+        let track = Arc::new(Track::load(name).with_context(|| format!("cannot load track `{name}`"))?);
+        let (_, d) = Plan::learn(&track, &config);
+        let laps: Vec<String> = d.lap_times.iter().map(|t| format!("{t:.3}")).collect();
+        if args.json {
+            let best = d.best_lap.map_or("null".into(), |l| format!("{l:.3}"));
+            rows.push(format!(r#"{{"track":"{name}","clean":{},"rounds":{},"lap_times":[{}],"best_lap":{best},"damage":{:.0},"max_abs_track_pos":{:.3}}}"#, d.clean, d.rounds, laps.join(","), d.damage, d.max_abs_track_pos));
+            continue;
+        }
+        let trouble = d.first_trouble.map_or(String::new(), |t| {
+            format!(", first off or damaged at {:.0} m ({:.0} km/h, trackPos {:+.2}, damage {:.0})", t.dist_from_start, t.speed_kmh, t.track_pos, t.damage)
+        });
+        println!(
+            "{name:<14} {} after {} rounds: laps [{}], max |trackPos| {:.2}, damage {:.0}{trouble}",
+            if d.clean { "clean" } else { "NOT CLEAN" },
+            d.rounds,
+            laps.join(", "),
+            d.max_abs_track_pos,
+            d.damage
+        );
+        if d.clean {
+            clean += 1;
+            summed += d.best_lap.unwrap_or(0.0);
+        }
+    }
+    if args.json {
+        let c = config;
+        println!(
+            r#"{{"settings":{{"grip":{},"aero":{},"brake":{},"margin":{},"rounds":{},"laps":{}}},"tracks":[{}]}}"#,
+            c.grip,
+            c.aero,
+            c.brake,
+            c.margin,
+            c.rounds,
+            c.laps,
+            rows.join(",")
+        );
+    } else {
+        println!("clean on {clean} of {}, summed best laps of the clean {summed:.3} s", args.tracks.len());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
@@ -91,6 +172,7 @@ fn main() -> ExitCode {
 fn run() -> Result<()> {
     match Cli::parse().command {
         Command::Serve(args) => serve(args),
+        Command::Plan(args) => plan(args),
         Command::Tracks { torcs_data } => {
             let data = torcs_data.unwrap_or_else(torcs_data_dir);
             for (name, _) in BUNDLED_TRACKS {

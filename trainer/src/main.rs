@@ -389,10 +389,13 @@ struct TrainArgs {
     /// and the actor fitted to its actions (behaviour cloning) before RL.
     #[arg(long, default_value_t = 0)]
     imitate: u64,
-    /// Distillation: --imitate's teachers are specialists, one model file
-    /// per training track named TRACK.model in this folder (each trained
-    /// on its track alone, with the run's observation and gearbox), in
-    /// place of the built-in controller
+    /// Distillation: --imitate's teachers are specialists, one per
+    /// training track in this folder, in place of the built-in controller:
+    /// a model file TRACK.model (with the run's observation and gearbox),
+    /// or TRACK.plan, a planner's settings as JSON (`{"grip": 1.7, "aero":
+    /// 0.0015, "brake": 15, "margin": 2, "rounds": 60, "laps": 3}`: a
+    /// driver that knows the track's geometry and learns its speeds in the
+    /// simulator when the run starts; `sim plan` shows its laps)
     #[arg(long)]
     teachers: Option<PathBuf>,
     /// Rounds of --imitate: after the first (the teacher drives), each

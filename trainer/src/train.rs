@@ -20,7 +20,11 @@ use anyhow::{bail, Context, Result};
 use export::{Header, ModelFile, Provenance, Refinement};
 use runtime::obs::{ObsSpec, ACTION_DIM};
 use serde::{Deserialize, Serialize};
-use sim::{rng::Rng, Track};
+use sim::{
+    planner::{Plan, PlannerConfig},
+    rng::Rng,
+    Track,
+};
 use tch::{Device, Kind, Tensor};
 
 use crate::{
@@ -111,8 +115,10 @@ pub struct TrainConfig {
     #[serde(default)]
     pub imitation_steps: u64,
     /// Distillation: the warm start's teachers are these specialists, one
-    /// model file per training track (`DIR/TRACK.model`), in place of the
-    /// built-in controller; each labels the states of its own track.
+    /// per training track, in place of the built-in controller: a model
+    /// file (`DIR/TRACK.model`), or a planner's settings (`DIR/TRACK.plan`,
+    /// JSON of `sim::planner::PlannerConfig`: a driver that knows the
+    /// track); each labels the states of its own track.
     #[serde(default)]
     pub teachers: Option<PathBuf>,
     /// Rounds of the warm start: the first drives the teacher, each later
@@ -872,30 +878,67 @@ fn keep_if_best(agent: &dyn Agent, average: &PolicyAverage, config: &TrainConfig
     write_atomic(&out.join("evals.csv"), csv.as_bytes())
 }
 
-/// The warm start's teacher files: `config.teachers/TRACK.model` for each
-/// training track, in `config.tracks()` order (none without teachers).
-fn teacher_files(config: &TrainConfig) -> Result<Vec<(PathBuf, Vec<u8>)>> {
+/// A training track's teacher, as its folder holds it.
+enum TeacherFile {
+    /// `DIR/TRACK.model`: a policy.
+    Model(PathBuf, Vec<u8>),
+    /// `DIR/TRACK.plan`: the settings (JSON) of a `sim::planner` plan that
+    /// learns the track's speeds when the run starts.
+    Plan(PathBuf, PlannerConfig),
+}
+
+/// A training track's teacher, loaded.
+enum Teacher<'a> {
+    Model(runtime::Model<'a>),
+    Plan(Box<Plan>),
+}
+
+/// The warm start's teachers: `config.teachers/TRACK.model`, else
+/// `TRACK.plan`, for each training track, in `config.tracks()` order
+/// (none without teachers).
+fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
     let Some(dir) = &config.teachers else { return Ok(Vec::new()) };
     anyhow::ensure!(config.env == "sim", "teachers label the embedded simulator's tracks (--env sim)");
     config
         .tracks()
         .iter()
         .map(|track| {
-            let path = dir.join(format!("{track}.model"));
-            let bytes = fs::read(&path).with_context(|| format!("no teacher for `{track}`: cannot read {}", path.display()))?;
-            Ok((path, bytes))
+            let (model, plan) = (dir.join(format!("{track}.model")), dir.join(format!("{track}.plan")));
+            if plan.exists() && !model.exists() {
+                let text = fs::read_to_string(&plan).with_context(|| format!("cannot read {}", plan.display()))?;
+                let settings: PlannerConfig =
+                    serde_json::from_str(&text).with_context(|| format!("{}: not a planner's settings (JSON of grip, aero, brake, margin, rounds, laps)", plan.display()))?;
+                settings.check().map_err(|e| anyhow::anyhow!("{}: {e}", plan.display()))?;
+                return Ok(TeacherFile::Plan(plan, settings));
+            }
+            let bytes = fs::read(&model).with_context(|| format!("no teacher for `{track}`: cannot read {} (nor a {})", model.display(), plan.display()))?;
+            Ok(TeacherFile::Model(model, bytes))
         })
         .collect()
 }
 
-/// Loads a teacher into `weights` (sized here) and checks it against the
-/// run: its observation and gearbox must be the student's.
-fn load_teacher<'a>(config: &TrainConfig, path: &Path, bytes: &'a [u8], weights: &'a mut Vec<f32>) -> Result<runtime::Model<'a>> {
-    *weights = vec![0.0; export::weights_needed(bytes).with_context(|| format!("{}", path.display()))?];
-    let model = runtime::Model::load(bytes, weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
-    anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
-    Ok(model)
+/// Loads a teacher: a model into `weights` (sized here), checked against
+/// the run (its observation and gearbox must be the student's), or a plan
+/// learned on `track`.
+fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, weights: &'a mut Vec<f32>, quiet: bool) -> Result<Teacher<'a>> {
+    match file {
+        TeacherFile::Model(path, bytes) => {
+            *weights = vec![0.0; export::weights_needed(bytes).with_context(|| format!("{}", path.display()))?];
+            let model = runtime::Model::load(bytes, weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
+            anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
+            Ok(Teacher::Model(model))
+        }
+        TeacherFile::Plan(path, settings) => {
+            let t = Arc::new(Track::load(track).with_context(|| format!("{}: cannot load track `{track}`", path.display()))?);
+            let (plan, drive) = Plan::learn(&t, settings);
+            if !quiet {
+                let best = drive.best_lap.map_or("no lap".into(), |l| format!("best lap {l:.3} s"));
+                eprintln!("teacher for {track}: a plan, {} after {} learning rounds, {best}", if drive.clean { "clean" } else { "not clean" }, drive.rounds);
+            }
+            Ok(Teacher::Plan(Box::new(plan)))
+        }
+    }
 }
 
 /// The warm start: a teacher drives (the runtime's built-in controller, or
@@ -917,13 +960,18 @@ fn imitate(
     let built_in = runtime::Driver::new(None, runtime::DriverConfig { angles: sim::session::SCR_FAN, ..Default::default() });
     let files = teacher_files(config)?;
     let mut weights = vec![Vec::new(); files.len()];
-    let specialists: Vec<runtime::Model> =
-        files.iter().zip(weights.iter_mut()).map(|((path, bytes), w)| load_teacher(config, path, bytes, w)).collect::<Result<_>>()?;
+    let teachers: Vec<Teacher> = files
+        .iter()
+        .zip(config.tracks())
+        .zip(weights.iter_mut())
+        .map(|((file, track), w)| load_teacher(config, track, file, w, quiet))
+        .collect::<Result<_>>()?;
     let mut scratch = runtime::policy::Scratch::default();
     let dim = config.obs_spec.dim();
     let mut teach = |env: &dyn Env, obs: &env::Obs| -> [f32; ACTION_DIM] {
-        match specialists.get(env.track_index()) {
-            Some(model) => model.policy_action(&obs[..dim], &mut scratch),
+        match teachers.get(env.track_index()) {
+            Some(Teacher::Model(model)) => model.policy_action(&obs[..dim], &mut scratch),
+            Some(Teacher::Plan(plan)) => runtime::obs::clip_action(plan.pedals(&env.sensors())),
             None => runtime::obs::clip_action(built_in.built_in(&env.sensors())),
         }
     };

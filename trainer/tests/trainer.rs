@@ -887,16 +887,23 @@ fn teachers_dir(name: &str, track: &str) -> ScratchPath {
 /// Mean |student - teacher| over the actions of 1,500 ticks of the
 /// teacher's own driving from g-track-1's grid.
 fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
+    let mut weights = vec![0.0; export::weights_needed(teacher).unwrap()];
+    let teacher = runtime::Model::load(teacher, &mut weights).unwrap();
+    let mut scratch = Scratch::default();
+    action_gap_to(student, |obs, _| teacher.policy_action(&obs[..ObsSpec::V1.dim()], &mut scratch))
+}
+
+/// [`action_gap`] to a teacher that acts on the observation or the sensors.
+fn action_gap_to(student: &[u8], mut teacher: impl FnMut(&[f32], &runtime::Sensors) -> [f32; 3]) -> f32 {
     use trainer::env::{Env, Rules, SimEnv};
-    let load = |bytes| (bytes, vec![0.0; export::weights_needed(bytes).unwrap()]);
-    let ((sb, mut sw), (tb, mut tw)) = (load(student), load(teacher));
-    let (student, teacher) = (runtime::Model::load(sb, &mut sw).unwrap(), runtime::Model::load(tb, &mut tw).unwrap());
+    let mut weights = vec![0.0; export::weights_needed(student).unwrap()];
+    let student = runtime::Model::load(student, &mut weights).unwrap();
     let track = std::sync::Arc::new(sim::Track::load("g-track-1").unwrap());
     let mut env = SimEnv::new(track, Rules { gearbox: export::Gearbox::PowerBand, ..Rules::DDPG_KERAS_TORCS });
     let (mut obs, mut scratch, mut gap) = (env.reset(1).unwrap(), Scratch::default(), 0.0);
     let dim = ObsSpec::V1.dim();
     for _ in 0..1500 {
-        let (a, b) = (teacher.policy_action(&obs[..dim], &mut scratch), student.policy_action(&obs[..dim], &mut scratch));
+        let (a, b) = (teacher(&obs, &env.sensors()), student.policy_action(&obs[..dim], &mut scratch));
         gap += a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0;
         obs = env.step(a).unwrap().obs;
     }
@@ -957,4 +964,44 @@ fn distillation_refuses_a_missing_or_mismatched_teacher() {
     assert!(missing.contains("no teacher for `opgd-oval`"), "{missing}");
     let gearbox = refused(config("g-track-1", export::Gearbox::CurrentGearRpm));
     assert!(gearbox.contains("shifts with PowerBand"), "{gearbox}");
+}
+
+/// A track whose teachers' folder holds `TRACK.plan` is taught by a
+/// planner with those settings; settings that are not a planner's are
+/// refused with the file's name.
+#[test]
+fn a_plan_file_makes_the_planner_a_tracks_teacher() {
+    use sim::planner::{Plan, PlannerConfig};
+    let dir = run_dir("plan-teacher");
+    std::fs::create_dir_all(&*dir).unwrap();
+    // A cautious plan, not learned: quick, and clean on g-track-1.
+    let settings = PlannerConfig { grip: 0.9, rounds: 0, laps: 1, ..PlannerConfig::default() };
+    std::fs::write(dir.join("g-track-1.plan"), serde_json::to_string(&settings).unwrap()).unwrap();
+    let config = |imitation_steps| TrainConfig {
+        track: "g-track-1".into(),
+        gearbox: export::Gearbox::PowerBand,
+        max_episode_ticks: 1500,
+        learning_starts: 1000,
+        imitation_steps,
+        teachers: Some(dir.to_path_buf()),
+        agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
+        ..small(Algo::Td3, 20)
+    };
+    let student = |name, imitation_steps| {
+        let out = run_dir(name);
+        train(&config(imitation_steps), &out, false, Device::Cpu, true).unwrap();
+        read(&out.join("policy.model"))
+    };
+    let plan = Plan::new(&sim::Track::load("g-track-1").unwrap(), &settings);
+    let gap = |student: &[u8]| action_gap_to(student, |_, s| runtime::obs::clip_action(plan.pedals(s)));
+    let (fresh, taught) = (gap(&student("plan-untaught", 0)), gap(&student("plan-taught", 3000)));
+    assert!(taught < 0.5 * fresh, "the student acts like the planner: {taught} against {fresh} untaught");
+    let refused = |text: &str| {
+        std::fs::write(dir.join("g-track-1.plan"), text).unwrap();
+        format!("{:#}", train(&config(100), &run_dir("plan-refused"), false, Device::Cpu, true).unwrap_err())
+    };
+    let unknown = refused(r#"{"grip": 1.0, "speed": 3}"#);
+    assert!(unknown.contains("g-track-1.plan") && unknown.contains("not a planner's settings"), "{unknown}");
+    let negative = refused(&serde_json::to_string(&PlannerConfig { grip: -1.0, ..settings }).unwrap());
+    assert!(negative.contains("g-track-1.plan") && negative.contains("grip must be a positive number"), "{negative}");
 }
