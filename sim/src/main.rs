@@ -106,6 +106,10 @@ struct PlanArgs {
     /// Laps of each drive.
     #[arg(long, default_value_t = PlannerConfig::default().laps)]
     laps: u32,
+    /// The |trackPos| from which learning counts the car as off (1: the
+    /// road's edge; less leaves a student room for its errors).
+    #[arg(long, default_value_t = PlannerConfig::default().edge)]
+    edge: f64,
     /// Print JSON: the settings and each track's learned drive
     /// (`scripts/pick_teachers.py --plans` reads it).
     #[arg(long)]
@@ -113,7 +117,7 @@ struct PlanArgs {
 }
 
 fn plan(args: PlanArgs) -> Result<()> {
-    let config = PlannerConfig { grip: args.grip, aero: args.aero, brake: args.brake, margin: args.margin, rounds: args.rounds, laps: args.laps };
+    let config = PlannerConfig { grip: args.grip, aero: args.aero, brake: args.brake, margin: args.margin, rounds: args.rounds, laps: args.laps, edge: args.edge };
     config.check().map_err(anyhow::Error::msg)?;
     let (mut clean, mut summed, mut rows) = (0, 0.0, Vec::new());
     for name in &args.tracks {
@@ -144,13 +148,14 @@ fn plan(args: PlanArgs) -> Result<()> {
     if args.json {
         let c = config;
         println!(
-            r#"{{"settings":{{"grip":{},"aero":{},"brake":{},"margin":{},"rounds":{},"laps":{}}},"tracks":[{}]}}"#,
+            r#"{{"settings":{{"grip":{},"aero":{},"brake":{},"margin":{},"rounds":{},"laps":{},"edge":{}}},"tracks":[{}]}}"#,
             c.grip,
             c.aero,
             c.brake,
             c.margin,
             c.rounds,
             c.laps,
+            c.edge,
             rows.join(",")
         );
     } else {

@@ -59,11 +59,20 @@ pub struct PlannerConfig {
     pub rounds: u32,
     /// Laps of each learning drive.
     pub laps: u32,
+    /// The |trackPos| from which a learning drive counts the car as
+    /// leaving the road: 1 is the road's edge; less keeps room for a
+    /// student's errors when the plan teaches one.
+    #[serde(default = "road_edge")]
+    pub edge: f64,
+}
+
+fn road_edge() -> f64 {
+    1.0
 }
 
 impl Default for PlannerConfig {
     fn default() -> Self {
-        PlannerConfig { grip: 1.7, aero: 0.0015, brake: 15.0, margin: 2.0, rounds: 60, laps: 3 }
+        PlannerConfig { grip: 1.7, aero: 0.0015, brake: 15.0, margin: 2.0, rounds: 60, laps: 3, edge: road_edge() }
     }
 }
 
@@ -80,6 +89,9 @@ impl PlannerConfig {
         }
         if self.laps == 0 {
             return Err("planner laps must be 1 or more".into());
+        }
+        if !(self.edge > 0.0 && self.edge <= 1.0) {
+            return Err(format!("planner edge must be over 0 and at most 1, not {}", self.edge));
         }
         Ok(())
     }
@@ -165,15 +177,16 @@ impl Plan {
     }
 
     /// [`Plan::new`], then up to `config.rounds` learning drives of
-    /// `config.laps` laps (see the module's notes). Returns the plan and its
-    /// last drive.
+    /// `config.laps` laps (see the module's notes), until one neither
+    /// passes `config.edge` nor takes damage. Returns the plan and its last
+    /// drive.
     pub fn learn(track: &Arc<Track>, config: &PlannerConfig) -> (Plan, PlanDrive) {
         let mut plan = Plan::new(track, config);
         let n = plan.limit.len();
         let per_point = plan.length / n as f64;
         let mut scale = vec![1.0; n];
         let mut drive = plan.drive(track, config.laps);
-        while !drive.clean && drive.rounds < config.rounds {
+        while drive.first_trouble.is_some() && drive.rounds < config.rounds {
             let Some(trouble) = drive.first_trouble else { break };
             let at = (trouble.dist_from_start as f64 / per_point) as i64;
             // From 150 m before the place to 10 m after it.
@@ -246,7 +259,7 @@ impl Plan {
         while session.laps(0) < laps && ticks < 40_000 {
             s = session.step(&driver.complete(&s, self.pedals(&s)));
             ticks += 1;
-            if s.track_pos.abs() > 1.0 || s.damage > 0.0 {
+            if s.track_pos.abs() as f64 > self.config.edge || s.damage > 0.0 {
                 first_trouble = first_trouble.or(Some(Trouble { dist_from_start: s.dist_from_start, speed_kmh: s.speed_x, track_pos: s.track_pos, damage: s.damage }));
             }
             off += u64::from(s.track_pos.abs() > 1.0);
@@ -266,7 +279,7 @@ impl Plan {
     }
 }
 
-/// Where a drive first left the road or took damage.
+/// Where a drive first passed its plan's edge or took damage.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Trouble {
     pub dist_from_start: f32,
@@ -334,6 +347,8 @@ mod tests {
             PlannerConfig { brake: f64::NAN, ..Default::default() },
             PlannerConfig { aero: -1.0, ..Default::default() },
             PlannerConfig { laps: 0, ..Default::default() },
+            PlannerConfig { edge: 0.0, ..Default::default() },
+            PlannerConfig { edge: 1.5, ..Default::default() },
         ] {
             assert!(bad.check().is_err(), "{bad:?}");
         }
