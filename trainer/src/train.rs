@@ -889,8 +889,8 @@ enum TeacherFile {
 
 /// A training track's teacher, loaded.
 enum Teacher<'a> {
-    Model(runtime::Model<'a>),
-    Plan(Box<Plan>),
+    Model(Box<runtime::Model<'a>>),
+    Plan(Plan),
 }
 
 /// The warm start's teachers: `config.teachers/TRACK.model`, else
@@ -927,7 +927,7 @@ fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, we
             let model = runtime::Model::load(bytes, weights).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             anyhow::ensure!(model.obs_spec() == config.obs_spec, "{} reads ObsSpec v{}, the run v{}", path.display(), model.obs_spec().version(), config.obs_spec.version());
             anyhow::ensure!(model.header.gearbox == config.gearbox, "{} shifts with {:?}, the run with {:?}", path.display(), model.header.gearbox, config.gearbox);
-            Ok(Teacher::Model(model))
+            Ok(Teacher::Model(Box::new(model)))
         }
         TeacherFile::Plan(path, settings) => {
             let t = Arc::new(Track::load(track).with_context(|| format!("{}: cannot load track `{track}`", path.display()))?);
@@ -936,7 +936,7 @@ fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, we
                 let best = drive.best_lap.map_or("no lap".into(), |l| format!("best lap {l:.3} s"));
                 eprintln!("teacher for {track}: a plan, {} after {} learning rounds, {best}", if drive.clean { "clean" } else { "not clean" }, drive.rounds);
             }
-            Ok(Teacher::Plan(Box::new(plan)))
+            Ok(Teacher::Plan(plan))
         }
     }
 }
