@@ -34,7 +34,7 @@ use crate::{
 /// Physics step, s (TORCS `RCM_MAX_DT_SIMU`).
 pub const DT: f64 = 0.002;
 /// Gravity, m/s^2.
-const G: f64 = 9.81;
+pub(crate) const G: f64 = 9.81;
 /// TORCS's default engine-brake coefficient (engine.cpp).
 const ENGINE_BRAKE: f64 = 0.33;
 /// The cap on the accelerator while the clutch releases after a shift

@@ -22,7 +22,7 @@ use std::sync::Arc;
 
 use runtime::{driver::STEER_LOCK_RAD, Driver, DriverConfig, Sensors};
 
-use crate::{session::SCR_FAN, Session, SessionConfig, Track};
+use crate::{car::G, session::SCR_FAN, Session, SessionConfig, Track};
 
 /// Metres between the plan's points.
 const STEP: f64 = 2.0;
@@ -168,7 +168,7 @@ impl Plan {
             .iter()
             .map(|k| {
                 let left = k.abs() - config.grip * config.aero;
-                if left <= 0.0 { TOP_SPEED } else { (config.grip * 9.81 / left).sqrt().min(TOP_SPEED) }
+                if left <= 0.0 { TOP_SPEED } else { (config.grip * G / left).sqrt().min(TOP_SPEED) }
             })
             .collect();
         let mut plan = Plan { offset, speed: Vec::new(), curvature, limit, half_width, config: *config, length: track.length };
@@ -210,7 +210,7 @@ impl Plan {
         for k in (0..2 * n).rev() {
             let (i, next) = (k % n, (k + 1) % n);
             let v2 = self.speed[next] * self.speed[next];
-            let total = grip * (9.81 + aero * v2);
+            let total = grip * (G + aero * v2);
             let lateral = v2 * self.curvature[next].abs();
             let decel = (brake + grip * aero * v2).min((total * total - lateral * lateral).max(1.0).sqrt());
             self.speed[i] = self.speed[i].min((v2 + 2.0 * decel * step).sqrt());

@@ -907,7 +907,7 @@ fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
             if plan.exists() && !model.exists() {
                 let text = fs::read_to_string(&plan).with_context(|| format!("cannot read {}", plan.display()))?;
                 let settings: PlannerConfig =
-                    serde_json::from_str(&text).with_context(|| format!("{}: not a planner's settings (JSON of grip, aero, brake, margin, rounds, laps)", plan.display()))?;
+                    serde_json::from_str(&text).with_context(|| format!("{}: not a planner's settings (JSON of grip, aero, brake, margin, rounds, laps and optionally edge)", plan.display()))?;
                 settings.check().map_err(|e| anyhow::anyhow!("{}: {e}", plan.display()))?;
                 return Ok(TeacherFile::Plan(plan, settings));
             }
