@@ -116,6 +116,29 @@ struct PlanArgs {
     json: bool,
 }
 
+/// `sim plan --json`: the settings and each track's learned drive.
+#[derive(serde::Serialize)]
+struct PlanReport {
+    settings: PlannerConfig,
+    tracks: Vec<PlanRow>,
+}
+
+#[derive(serde::Serialize)]
+struct PlanRow {
+    track: String,
+    clean: bool,
+    rounds: u32,
+    lap_times: Vec<f64>,
+    best_lap: Option<f64>,
+    damage: f64,
+    max_abs_track_pos: f64,
+}
+
+/// To the millisecond (or thousandth), as the text output prints it.
+fn thousandths(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
 fn plan(args: PlanArgs) -> Result<()> {
     let config = PlannerConfig { grip: args.grip, aero: args.aero, brake: args.brake, margin: args.margin, rounds: args.rounds, laps: args.laps, edge: args.edge };
     config.check().map_err(anyhow::Error::msg)?;
@@ -123,12 +146,19 @@ fn plan(args: PlanArgs) -> Result<()> {
     for name in &args.tracks {
         let track = Arc::new(Track::load(name).with_context(|| format!("cannot load track `{name}`"))?);
         let (_, d) = Plan::learn(&track, &config);
-        let laps: Vec<String> = d.lap_times.iter().map(|t| format!("{t:.3}")).collect();
         if args.json {
-            let best = d.best_lap.map_or("null".into(), |l| format!("{l:.3}"));
-            rows.push(format!(r#"{{"track":"{name}","clean":{},"rounds":{},"lap_times":[{}],"best_lap":{best},"damage":{:.0},"max_abs_track_pos":{:.3}}}"#, d.clean, d.rounds, laps.join(","), d.damage, d.max_abs_track_pos));
+            rows.push(PlanRow {
+                track: name.clone(),
+                clean: d.clean,
+                rounds: d.rounds,
+                lap_times: d.lap_times.iter().copied().map(thousandths).collect(),
+                best_lap: d.best_lap.map(thousandths),
+                damage: d.damage.round(),
+                max_abs_track_pos: thousandths(d.max_abs_track_pos as f64),
+            });
             continue;
         }
+        let laps: Vec<String> = d.lap_times.iter().map(|t| format!("{t:.3}")).collect();
         let trouble = d.first_trouble.map_or(String::new(), |t| {
             format!(", first off or damaged at {:.0} m ({:.0} km/h, trackPos {:+.2}, damage {:.0})", t.dist_from_start, t.speed_kmh, t.track_pos, t.damage)
         });
@@ -146,18 +176,7 @@ fn plan(args: PlanArgs) -> Result<()> {
         }
     }
     if args.json {
-        let c = config;
-        println!(
-            r#"{{"settings":{{"grip":{},"aero":{},"brake":{},"margin":{},"rounds":{},"laps":{},"edge":{}}},"tracks":[{}]}}"#,
-            c.grip,
-            c.aero,
-            c.brake,
-            c.margin,
-            c.rounds,
-            c.laps,
-            c.edge,
-            rows.join(",")
-        );
+        println!("{}", serde_json::to_string(&PlanReport { settings: config, tracks: rows })?);
     } else {
         println!("clean on {clean} of {}, summed best laps of the clean {summed:.3} s", args.tracks.len());
     }
@@ -232,37 +251,47 @@ fn serve(args: ServeArgs) -> Result<()> {
     let mut session =
         Session::new(SessionConfig { cars: args.cars, noisy: args.noisy, car, ..SessionConfig::new(Arc::new(track)) });
     let report = server.run(&mut session, args.seed)?;
-    print_report(&report, args.json);
-    Ok(())
+    print_report(&report, args.json)
 }
 
-fn print_report(r: &RaceReport, json: bool) {
+/// `sim serve --json`: the race's result.
+#[derive(serde::Serialize)]
+struct RaceJson {
+    ticks: u64,
+    wall_s: f64,
+    ticks_per_second: f64,
+    restarts: u64,
+    cars: Vec<CarJson>,
+}
+
+#[derive(serde::Serialize)]
+struct CarJson {
+    car: usize,
+    laps: u32,
+    lap_times: Vec<f64>,
+    best_lap: Option<f64>,
+    damage: f64,
+    timeouts: u64,
+}
+
+fn print_report(r: &RaceReport, json: bool) -> Result<()> {
     if json {
-        let cars: Vec<String> = r
+        let cars = r
             .cars
             .iter()
             .enumerate()
-            .map(|(i, c)| {
-                let laps: Vec<String> = c.lap_times.iter().map(|t| format!("{t:.3}")).collect();
-                format!(
-                    "{{\"car\":{i},\"laps\":{},\"lap_times\":[{}],\"best_lap\":{},\"damage\":{:.0},\"timeouts\":{}}}",
-                    c.laps,
-                    laps.join(","),
-                    c.best_lap.map_or("null".into(), |b| format!("{b:.3}")),
-                    c.damage,
-                    r.timeouts[i]
-                )
+            .map(|(i, c)| CarJson {
+                car: i,
+                laps: c.laps,
+                lap_times: c.lap_times.iter().copied().map(thousandths).collect(),
+                best_lap: c.best_lap.map(thousandths),
+                damage: c.damage.round(),
+                timeouts: r.timeouts[i],
             })
             .collect();
-        println!(
-            "{{\"ticks\":{},\"wall_s\":{:.3},\"ticks_per_second\":{:.0},\"restarts\":{},\"cars\":[{}]}}",
-            r.ticks,
-            r.wall_s,
-            r.ticks_per_second(),
-            r.restarts,
-            cars.join(",")
-        );
-        return;
+        let race = RaceJson { ticks: r.ticks, wall_s: thousandths(r.wall_s), ticks_per_second: r.ticks_per_second().round(), restarts: r.restarts, cars };
+        println!("{}", serde_json::to_string(&race)?);
+        return Ok(());
     }
     println!("race over: {} ticks in {:.2} s ({:.0} ticks/s)", r.ticks, r.wall_s, r.ticks_per_second());
     println!("{:<5} {:>5} {:>10} {:>8} {:>9}  lap times", "car", "laps", "best lap", "damage", "timeouts");
@@ -271,4 +300,5 @@ fn print_report(r: &RaceReport, json: bool) {
         let best = c.best_lap.map_or("-".into(), |b| format!("{b:.3}"));
         println!("{:<5} {:>5} {:>10} {:>8.0} {:>9}  {}", i, c.laps, best, c.damage, r.timeouts[i], laps.join(" "));
     }
+    Ok(())
 }

@@ -22,7 +22,11 @@ use std::sync::Arc;
 
 use runtime::{driver::STEER_LOCK_RAD, Driver, DriverConfig, Sensors};
 
-use crate::{car::G, session::SCR_FAN, Session, SessionConfig, Track};
+use crate::{
+    car::G,
+    session::{drive_alone, SCR_FAN},
+    SessionConfig, Track,
+};
 
 /// Metres between the plan's points.
 const STEP: f64 = 2.0;
@@ -252,27 +256,27 @@ impl Plan {
     /// gearbox and clutch completing the plan's pedals.
     pub fn drive(&self, track: &Arc<Track>, laps: u32) -> PlanDrive {
         let mut driver = Driver::new(None, DriverConfig { angles: SCR_FAN, ..DriverConfig::default() });
-        let mut session = Session::new(SessionConfig::new(track.clone()));
-        let mut s = session.reset(0);
-        let (mut off, mut worst, mut ticks, mut first_trouble) = (0u64, 0.0f32, 0u64, None);
+        let mut first_trouble = None;
         // 40,000 ticks: 200 s a lap for 4 laps, past any lap that drives.
-        while session.laps(0) < laps && ticks < 40_000 {
-            s = session.step(&driver.complete(&s, self.pedals(&s)));
-            ticks += 1;
-            if s.track_pos.abs() as f64 > self.config.edge || s.damage > 0.0 {
-                first_trouble = first_trouble.or(Some(Trouble { dist_from_start: s.dist_from_start, speed_kmh: s.speed_x, track_pos: s.track_pos, damage: s.damage }));
-            }
-            off += u64::from(s.track_pos.abs() > 1.0);
-            worst = worst.max(s.track_pos.abs());
-        }
-        let r = &session.results()[0];
+        let d = drive_alone(
+            SessionConfig::new(track.clone()),
+            laps,
+            40_000,
+            |s| driver.complete(s, self.pedals(s)),
+            |s| {
+                if s.track_pos.abs() as f64 > self.config.edge || s.damage > 0.0 {
+                    first_trouble = first_trouble.or(Some(Trouble { dist_from_start: s.dist_from_start, speed_kmh: s.speed_x, track_pos: s.track_pos, damage: s.damage }));
+                }
+            },
+        );
+        let r = d.result;
         PlanDrive {
+            clean: r.laps == laps && d.off_ticks == 0 && r.damage == 0.0,
             laps: r.laps,
-            lap_times: r.lap_times.clone(),
+            lap_times: r.lap_times,
             best_lap: r.best_lap,
-            max_abs_track_pos: worst,
+            max_abs_track_pos: d.max_abs_track_pos,
             damage: r.damage,
-            clean: r.laps == laps && off == 0 && r.damage == 0.0,
             first_trouble,
             rounds: 0,
         }

@@ -456,3 +456,39 @@ impl Session {
         self.clock() - self.race[i].lap_start
     }
 }
+
+/// One car's drive alone from the grid ([`drive_alone`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoloDrive {
+    pub result: CarResult,
+    /// Ticks driven.
+    pub ticks: u64,
+    /// Ticks with |trackPos| over 1.
+    pub off_ticks: u64,
+    /// The largest |trackPos| of any tick.
+    pub max_abs_track_pos: f32,
+}
+
+/// Drives car 0 of `config` alone from its grid (seed 0) until it has
+/// completed `laps` or `max_ticks` have passed: `control` answers each
+/// tick's sensors, and `watch` sees the sensors each step returns.
+pub fn drive_alone(
+    config: SessionConfig,
+    laps: u32,
+    max_ticks: u64,
+    mut control: impl FnMut(&Sensors) -> Action,
+    mut watch: impl FnMut(&Sensors),
+) -> SoloDrive {
+    let mut session = Session::new(config);
+    let mut s = session.reset(0);
+    let (mut ticks, mut off_ticks, mut max_abs_track_pos) = (0, 0, 0.0f32);
+    while session.laps(0) < laps && ticks < max_ticks {
+        s = session.step(&control(&s));
+        ticks += 1;
+        watch(&s);
+        off_ticks += u64::from(s.track_pos.abs() > 1.0);
+        max_abs_track_pos = max_abs_track_pos.max(s.track_pos.abs());
+    }
+    let result = session.results().swap_remove(0);
+    SoloDrive { result, ticks, off_ticks, max_abs_track_pos }
+}

@@ -9,7 +9,10 @@ use runtime::{
     obs::{TrackProfile, ACTION_DIM},
     Action, Driver, DriverConfig, Model, Sensors,
 };
-use sim::{session::SCR_FAN, Session, SessionConfig, Track};
+use sim::{
+    session::{drive_alone, SCR_FAN},
+    SessionConfig, Track,
+};
 
 /// One track's result.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -66,30 +69,29 @@ pub fn evaluate_held(
     let curvature = t.curvature_profile();
     let profile = TrackProfile::new(&curvature).with_context(|| format!("`{track}` has no curvature profile"))?;
     let mut driver = Driver::new(Some(model), DriverConfig { angles: SCR_FAN, brake_floor, ..DriverConfig::default() }).with_track(profile);
-    let mut session = Session::new(SessionConfig::new(t));
-    let mut s = session.reset(0);
-    let (mut off, mut worst, mut ticks, mut first_off_m) = (0u64, 0.0f64, 0u64, None);
     let mut held = Held::new(decision_ticks);
-    while session.laps(0) < laps && ticks < max_ticks {
-        s = session.step(&held.action(&mut driver, &s));
-        ticks += 1;
-        if s.track_pos.abs() > 1.0 {
-            off += 1;
-            first_off_m = first_off_m.or(Some(s.dist_raced as f64));
-        }
-        worst = worst.max(s.track_pos.abs() as f64);
-    }
-    let r = &session.results()[0];
+    let mut first_off_m = None;
+    let d = drive_alone(
+        SessionConfig::new(t),
+        laps,
+        max_ticks,
+        |s| held.action(&mut driver, s),
+        |s| {
+            if s.track_pos.abs() > 1.0 {
+                first_off_m = first_off_m.or(Some(s.dist_raced as f64));
+            }
+        },
+    );
     Ok(EvalResult {
         track: track.into(),
-        laps: r.laps,
-        lap_times: r.lap_times.clone(),
-        best_lap: r.best_lap,
-        damage: r.damage,
-        off_track_ticks: off,
-        max_abs_track_pos: worst,
+        laps: d.result.laps,
+        lap_times: d.result.lap_times,
+        best_lap: d.result.best_lap,
+        damage: d.result.damage,
+        off_track_ticks: d.off_ticks,
+        max_abs_track_pos: d.max_abs_track_pos as f64,
         first_off_m,
-        ticks,
+        ticks: d.ticks,
     })
 }
 
@@ -190,6 +192,8 @@ pub fn training_episodes(run: &std::path::Path, epsilon: f64, episodes: u64, dec
 
 #[cfg(test)]
 mod tests {
+    use sim::Session;
+
     use super::*;
 
     /// A session on opgd-oval and the built-in controller.
