@@ -120,6 +120,28 @@ impl ObsSpec {
         self == ObsSpec::V3
     }
 
+    /// The observation `o` of the same state with left and right exchanged,
+    /// as on the track's mirror image: angle, trackPos, speedY and the
+    /// curvature change sign, the rangefinders (SCR's default fan, which is
+    /// symmetric about 0) and their rates run the other way, and each
+    /// axle's two wheels swap. Distillation's data augmentation: a teacher
+    /// that drives a track and its mirror alike labels both.
+    pub fn mirror(self, o: &[f32; OBS_DIM_MAX]) -> [f32; OBS_DIM_MAX] {
+        let mut m = *o;
+        for i in [0, 20, 22] {
+            m[i] = -m[i];
+        }
+        m[1..1 + BEAMS].reverse();
+        m.swap(24, 25);
+        m.swap(26, 27);
+        match self {
+            ObsSpec::V1 => {}
+            ObsSpec::V2 => m[OBS_DIM..OBS_DIM + CURVATURE_WINDOWS].iter_mut().for_each(|c| *c = -*c),
+            ObsSpec::V3 => m[OBS_DIM..OBS_DIM + BEAMS].reverse(),
+        }
+        m
+    }
+
     /// Encodes one tick's sensors, with the rangefinders' rates that
     /// [`BeamHistory::next_rates`] gave for this tick (read by v3 only);
     /// the first [`ObsSpec::dim`] floats are the observation. Without a
@@ -248,6 +270,12 @@ pub fn clip_action(a: [f32; ACTION_DIM]) -> [f32; ACTION_DIM] {
     out
 }
 
+/// An action with left and right exchanged ([`ObsSpec::mirror`]): the
+/// steer changes sign, the pedals stay.
+pub fn mirror_action(a: [f32; ACTION_DIM]) -> [f32; ACTION_DIM] {
+    [-a[0], a[1], a[2]]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,6 +298,40 @@ mod tests {
         assert_eq!((o[21], o[22], o[23]), (0.5, 0.0, -0.1));
         assert_eq!(&o[24..28], &[0.1, 0.2, 0.3, 0.4]);
         assert_eq!(o[28], 0.5);
+    }
+
+    /// The mirror of a state's observation is the observation of the
+    /// mirrored state, for every spec; mirroring twice gives it back.
+    #[test]
+    fn a_mirrored_observation_is_the_mirrored_states() {
+        let mut s = Sensors::IDLE;
+        s.angle = 0.3;
+        s.track = core::array::from_fn(|i| 10.0 + 7.0 * i as f32);
+        s.track_pos = 0.4;
+        s.speed_x = 150.0;
+        s.speed_y = 12.0;
+        s.speed_z = -3.0;
+        s.wheel_spin_vel = [10.0, 20.0, 30.0, 40.0];
+        s.rpm = 6000.0;
+        let mut m = s;
+        m.angle = -s.angle;
+        m.track.reverse();
+        m.track_pos = -s.track_pos;
+        m.speed_y = -s.speed_y;
+        m.wheel_spin_vel = [20.0, 10.0, 40.0, 30.0];
+        let k: [f32; 400] = core::array::from_fn(|i| if i < 200 { 0.01 } else { -0.02 });
+        let k_mirrored = k.map(|c| -c);
+        let (track, track_mirrored) = (TrackProfile::new(&k).unwrap(), TrackProfile::new(&k_mirrored).unwrap());
+        let rates: [f32; BEAMS] = core::array::from_fn(|i| i as f32 * 0.05 - 0.3);
+        let mut rates_mirrored = rates;
+        rates_mirrored.reverse();
+        for spec in [ObsSpec::V1, ObsSpec::V2, ObsSpec::V3] {
+            let o = spec.encode(&s, Some(&track), &rates);
+            let want = spec.encode(&m, Some(&track_mirrored), &rates_mirrored);
+            assert_eq!(spec.mirror(&o), want, "{spec:?}");
+            assert_eq!(spec.mirror(&spec.mirror(&o)), o, "{spec:?}");
+        }
+        assert_eq!(mirror_action([0.25, 0.5, 0.1]), [-0.25, 0.5, 0.1]);
     }
 
     #[test]

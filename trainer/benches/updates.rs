@@ -155,6 +155,7 @@ fn bench_model() -> (Vec<u8>, String) {
         teachers: None,
         imitation_rounds: 1,
         imitation_anneal: false,
+        imitation_mirror: false,
         imitation_passes: 20,
         eval_every: 0,
         eval_laps: 2,

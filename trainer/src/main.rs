@@ -407,6 +407,11 @@ struct TrainArgs {
     /// along a cosine (default: 1e-3 throughout), for a closer fit
     #[arg(long)]
     imitate_anneal: bool,
+    /// Also fit each state --imitate gathers mirrored (left and right
+    /// exchanged, the steer's label too): the student learns every
+    /// training track's mirror image as well (twice the data per refit)
+    #[arg(long)]
+    imitate_mirror: bool,
     /// Passes of each --imitate refit over everything gathered so far (a
     /// refit starts from the last round's actor, so later rounds need fewer)
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=100))]
@@ -596,6 +601,7 @@ fn train_config(a: &TrainArgs) -> TrainConfig {
         teachers: a.teachers.clone(),
         imitation_rounds: a.imitate_rounds,
         imitation_anneal: a.imitate_anneal,
+        imitation_mirror: a.imitate_mirror,
         imitation_passes: a.imitate_passes,
         eval_every: a.eval_every,
         eval_laps: a.eval_laps,

@@ -133,6 +133,11 @@ pub struct TrainConfig {
     /// instead of jittering about it.
     #[serde(default)]
     pub imitation_anneal: bool,
+    /// Each state the warm start gathers is also kept mirrored, left and
+    /// right exchanged, with its label mirrored (`ObsSpec::mirror`): the
+    /// student learns each training track and its mirror image.
+    #[serde(default)]
+    pub imitation_mirror: bool,
     /// Passes of each refit over everything gathered (20 before the
     /// option; a refit is at least 200 batches).
     #[serde(default = "twenty")]
@@ -998,6 +1003,10 @@ fn imitate(
             replay.push(&obs, &noisy, step.reward, &step.obs, step.terminated);
             states.extend_from_slice(&obs[..dim]);
             labels.extend_from_slice(&label);
+            if config.imitation_mirror {
+                states.extend_from_slice(&config.obs_spec.mirror(&obs)[..dim]);
+                labels.extend_from_slice(&runtime::obs::mirror_action(label));
+            }
             obs = step.obs;
             if step.terminated || step.truncated {
                 obs = env.reset(seed(k))?;
