@@ -895,20 +895,32 @@ fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
 }
 
 /// [`action_gap`] to a teacher that acts on the observation or the sensors.
-fn action_gap_to(student: &[u8], mut teacher: impl FnMut(&[f32], &runtime::Sensors) -> [f32; 3]) -> f32 {
+fn action_gap_to(student: &[u8], teacher: impl FnMut(&[f32], &runtime::Sensors) -> [f32; 3]) -> f32 {
+    mean_over_drive(student, teacher, |student, obs, a, scratch| {
+        let b = student.policy_action(&obs[..ObsSpec::V1.dim()], scratch);
+        a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0
+    })
+}
+
+/// The mean of `measure(student, observation, teacher's action)` over 1,500
+/// ticks of the teacher's own driving from g-track-1's grid.
+fn mean_over_drive(
+    student: &[u8],
+    mut teacher: impl FnMut(&[f32], &runtime::Sensors) -> [f32; 3],
+    mut measure: impl FnMut(&runtime::Model, &trainer::env::Obs, [f32; 3], &mut Scratch) -> f32,
+) -> f32 {
     use trainer::env::{Env, Rules, SimEnv};
     let mut weights = vec![0.0; export::weights_needed(student).unwrap()];
     let student = runtime::Model::load(student, &mut weights).unwrap();
     let track = std::sync::Arc::new(sim::Track::load("g-track-1").unwrap());
     let mut env = SimEnv::new(track, Rules { gearbox: export::Gearbox::PowerBand, ..Rules::DDPG_KERAS_TORCS });
-    let (mut obs, mut scratch, mut gap) = (env.reset(1).unwrap(), Scratch::default(), 0.0);
-    let dim = ObsSpec::V1.dim();
+    let (mut obs, mut scratch, mut sum) = (env.reset(1).unwrap(), Scratch::default(), 0.0);
     for _ in 0..1500 {
-        let (a, b) = (teacher(&obs, &env.sensors()), student.policy_action(&obs[..dim], &mut scratch));
-        gap += a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0;
+        let a = teacher(&obs, &env.sensors());
+        sum += measure(&student, &obs, a, &mut scratch);
         obs = env.step(a).unwrap().obs;
     }
-    gap / 1500.0
+    sum / 1500.0
 }
 
 #[test]
@@ -1006,4 +1018,50 @@ fn a_plan_file_makes_the_planner_a_tracks_teacher() {
     assert!(unknown.contains("g-track-1.plan") && unknown.contains("not a planner's settings"), "{unknown}");
     let negative = refused(&serde_json::to_string(&PlannerConfig { grip: -1.0, ..settings }).unwrap());
     assert!(negative.contains("g-track-1.plan") && negative.contains("grip must be a positive number"), "{negative}");
+}
+
+/// With --imitate-mirror a student also learns the mirror image of the
+/// states it is taught: on a mirrored state it steers the other way and
+/// works the pedals alike, where a student of one direction only does not,
+/// and it still drives like its teacher.
+#[test]
+fn a_mirrored_student_drives_a_state_and_its_mirror_alike() {
+    use runtime::obs::mirror_action;
+    use sim::planner::{Plan, PlannerConfig};
+    let dir = run_dir("mirror-teacher");
+    std::fs::create_dir_all(&*dir).unwrap();
+    let settings = PlannerConfig { grip: 0.9, rounds: 0, laps: 1, ..PlannerConfig::default() };
+    std::fs::write(dir.join("g-track-1.plan"), serde_json::to_string(&settings).unwrap()).unwrap();
+    let student = |name, mirror| {
+        let out = run_dir(name);
+        let config = TrainConfig {
+            track: "g-track-1".into(),
+            gearbox: export::Gearbox::PowerBand,
+            max_episode_ticks: 1500,
+            learning_starts: 1000,
+            imitation_steps: 3000,
+            imitation_mirror: mirror,
+            teachers: Some(dir.to_path_buf()),
+            agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
+            ..small(Algo::Td3, 20)
+        };
+        train(&config, &out, false, Device::Cpu, true).unwrap();
+        read(&out.join("policy.model"))
+    };
+    let plan = Plan::new(&sim::Track::load("g-track-1").unwrap(), &settings);
+    let teacher = |_: &[f32], s: &runtime::Sensors| runtime::obs::clip_action(plan.pedals(s));
+    // How far the action on the mirrored state is from the mirrored action.
+    let asymmetry = |student: &[u8]| {
+        mean_over_drive(student, teacher, |student, obs, _, scratch| {
+            let dim = ObsSpec::V1.dim();
+            let (a, m) = (student.policy_action(&obs[..dim], scratch), student.policy_action(&ObsSpec::V1.mirror(obs)[..dim], scratch));
+            mirror_action(a).iter().zip(&m).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0
+        })
+    };
+    let (one_way, mirrored) = (student("one-way", false), student("mirrored", true));
+    let (one_way_asymmetry, mirrored_asymmetry) = (asymmetry(&one_way), asymmetry(&mirrored));
+    let (one_way_gap, mirrored_gap) = (action_gap_to(&one_way, teacher), action_gap_to(&mirrored, teacher));
+    eprintln!("asymmetry: one way {one_way_asymmetry}, mirrored {mirrored_asymmetry}; gap to the teacher: {one_way_gap}, {mirrored_gap}");
+    assert!(mirrored_asymmetry < 0.5 * one_way_asymmetry, "mirrored {mirrored_asymmetry} against one way {one_way_asymmetry}");
+    assert!(mirrored_gap < 1.5 * one_way_gap, "it still drives like its teacher: {mirrored_gap} against {one_way_gap}");
 }
