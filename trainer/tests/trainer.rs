@@ -980,18 +980,19 @@ fn distillation_refuses_a_missing_or_mismatched_teacher() {
     assert!(gearbox.contains("shifts with PowerBand"), "{gearbox}");
 }
 
-/// A track whose teachers' folder holds `TRACK.plan` is taught by a
-/// planner with those settings; settings that are not a planner's are
-/// refused with the file's name.
-#[test]
-fn a_plan_file_makes_the_planner_a_tracks_teacher() {
-    use sim::planner::{Plan, PlannerConfig};
-    let dir = run_dir("plan-teacher");
+/// A teachers' folder whose g-track-1 teacher is a cautious planner, not
+/// learned (quick, and clean on g-track-1), and those settings.
+fn plan_teachers_dir(name: &str) -> (ScratchPath, sim::planner::PlannerConfig) {
+    let dir = run_dir(name);
     std::fs::create_dir_all(&*dir).unwrap();
-    // A cautious plan, not learned: quick, and clean on g-track-1.
-    let settings = PlannerConfig { grip: 0.9, rounds: 0, laps: 1, ..PlannerConfig::default() };
+    let settings = sim::planner::PlannerConfig { grip: 0.9, rounds: 0, laps: 1, ..Default::default() };
     std::fs::write(dir.join("g-track-1.plan"), serde_json::to_string(&settings).unwrap()).unwrap();
-    let config = |imitation_steps| TrainConfig {
+    (dir, settings)
+}
+
+/// A small g-track-1 student of the teachers in `dir`.
+fn plan_student_config(dir: &Path, imitation_steps: u64) -> TrainConfig {
+    TrainConfig {
         track: "g-track-1".into(),
         gearbox: export::Gearbox::PowerBand,
         max_episode_ticks: 1500,
@@ -1000,7 +1001,17 @@ fn a_plan_file_makes_the_planner_a_tracks_teacher() {
         teachers: Some(dir.to_path_buf()),
         agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
         ..small(Algo::Td3, 20)
-    };
+    }
+}
+
+/// A track whose teachers' folder holds `TRACK.plan` is taught by a
+/// planner with those settings; settings that are not a planner's are
+/// refused with the file's name.
+#[test]
+fn a_plan_file_makes_the_planner_a_tracks_teacher() {
+    use sim::planner::{Plan, PlannerConfig};
+    let (dir, settings) = plan_teachers_dir("plan-teacher");
+    let config = |imitation_steps| plan_student_config(&dir, imitation_steps);
     let student = |name, imitation_steps| {
         let out = run_dir(name);
         train(&config(imitation_steps), &out, false, Device::Cpu, true).unwrap();
@@ -1027,24 +1038,11 @@ fn a_plan_file_makes_the_planner_a_tracks_teacher() {
 #[test]
 fn a_mirrored_student_drives_a_state_and_its_mirror_alike() {
     use runtime::obs::mirror_action;
-    use sim::planner::{Plan, PlannerConfig};
-    let dir = run_dir("mirror-teacher");
-    std::fs::create_dir_all(&*dir).unwrap();
-    let settings = PlannerConfig { grip: 0.9, rounds: 0, laps: 1, ..PlannerConfig::default() };
-    std::fs::write(dir.join("g-track-1.plan"), serde_json::to_string(&settings).unwrap()).unwrap();
+    use sim::planner::Plan;
+    let (dir, settings) = plan_teachers_dir("mirror-teacher");
     let student = |name, mirror| {
         let out = run_dir(name);
-        let config = TrainConfig {
-            track: "g-track-1".into(),
-            gearbox: export::Gearbox::PowerBand,
-            max_episode_ticks: 1500,
-            learning_starts: 1000,
-            imitation_steps: 3000,
-            imitation_mirror: mirror,
-            teachers: Some(dir.to_path_buf()),
-            agent: AgentConfig { hidden: vec![64, 64], batch: 16, buffer: 20_000, ..AgentConfig::default() },
-            ..small(Algo::Td3, 20)
-        };
+        let config = TrainConfig { imitation_mirror: mirror, ..plan_student_config(&dir, 3000) };
         train(&config, &out, false, Device::Cpu, true).unwrap();
         read(&out.join("policy.model"))
     };
