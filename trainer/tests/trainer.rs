@@ -897,9 +897,13 @@ fn action_gap(student: &[u8], teacher: &[u8]) -> f32 {
 /// [`action_gap`] to a teacher that acts on the observation or the sensors.
 fn action_gap_to(student: &[u8], teacher: impl FnMut(&[f32], &runtime::Sensors) -> [f32; 3]) -> f32 {
     mean_over_drive(student, teacher, |student, obs, a, scratch| {
-        let b = student.policy_action(&obs[..ObsSpec::V1.dim()], scratch);
-        a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0
+        mean_abs_gap(a, student.policy_action(&obs[..ObsSpec::V1.dim()], scratch))
     })
+}
+
+/// The mean |a - b| over an action's three values.
+fn mean_abs_gap(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0
 }
 
 /// The mean of `measure(student, observation, teacher's action)` over 1,500
@@ -1053,7 +1057,7 @@ fn a_mirrored_student_drives_a_state_and_its_mirror_alike() {
         mean_over_drive(student, teacher, |student, obs, _, scratch| {
             let dim = ObsSpec::V1.dim();
             let (a, m) = (student.policy_action(&obs[..dim], scratch), student.policy_action(&ObsSpec::V1.mirror(obs)[..dim], scratch));
-            mirror_action(a).iter().zip(&m).map(|(x, y)| (x - y).abs()).sum::<f32>() / 3.0
+            mean_abs_gap(mirror_action(a), m)
         })
     };
     let (one_way, mirrored) = (student("one-way", false), student("mirrored", true));
