@@ -31,6 +31,16 @@ enum Command {
     /// and print the learned plan's laps (sim::planner: a teacher that
     /// knows the track).
     Plan(PlanArgs),
+    /// Write generated road courses (`gen-SEED`, any track option takes
+    /// that name) as TORCS track XML, with an SVG map of each.
+    Generate {
+        /// Seeds, comma-separated.
+        #[arg(long, value_delimiter = ',', required = true)]
+        seeds: Vec<u64>,
+        /// Folder for gen-SEED.xml and gen-SEED.svg (made if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// List the tracks this simulator can load.
     Tracks {
         /// TORCS data folder [default: $TORCS_DATA or /usr/share/games/torcs].
@@ -197,6 +207,21 @@ fn run() -> Result<()> {
     match Cli::parse().command {
         Command::Serve(args) => serve(args),
         Command::Plan(args) => plan(args),
+        Command::Generate { seeds, out } => {
+            std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
+            for seed in seeds {
+                let name = format!("{}{seed}", sim::track::generate::PREFIX);
+                let track = Track::load(&name)?;
+                let xml = out.join(format!("{name}.xml"));
+                std::fs::write(&xml, sim::track::generate::xml(seed)).with_context(|| format!("cannot write {}", xml.display()))?;
+                let svg = out.join(format!("{name}.svg"));
+                std::fs::write(&svg, map_svg(&track)).with_context(|| format!("cannot write {}", svg.display()))?;
+                let corners = track.segments.windows(2).filter(|w| w[0].kind != w[1].kind && w[1].kind != sim::track::Kind::Straight).count();
+                let (low, high) = track.segments.iter().flat_map(|s| s.z).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), z| (l.min(z), h.max(z)));
+                println!("{name:<10} {:>7.1} m  width {:>4.1} m  {corners:>2} corners  {:>5.1} m of climb  {}", track.length, track.segments[0].width, high - low, xml.display());
+            }
+            Ok(())
+        }
         Command::Tracks { torcs_data } => {
             let data = torcs_data.unwrap_or_else(torcs_data_dir);
             for (name, _) in BUNDLED_TRACKS {
@@ -212,6 +237,48 @@ fn run() -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// A plan view of a track: its road's edges, and the start line.
+fn map_svg(track: &Track) -> String {
+    let edge = |side: f64| -> Vec<[f64; 2]> {
+        let n = (track.length / 5.0) as usize;
+        (0..=n)
+            .map(|i| {
+                let pos = track.pos_at(i as f64 * track.length / n as f64, 0.0);
+                let seg = &track.segments[pos.segment];
+                seg.world(pos.along, side * seg.width / 2.0)
+            })
+            .collect()
+    };
+    let (left, right) = (edge(1.0), edge(-1.0));
+    let all = left.iter().chain(&right);
+    let (x0, x1) = all.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+    let (y0, y1) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+    let pad = 20.0;
+    let w = x1 - x0 + 2.0 * pad;
+    // Room under the map for its caption.
+    let font = (w / 40.0).max(12.0);
+    let h = y1 - y0 + 2.0 * pad + 2.0 * font;
+    // SVG's y grows downwards; the track's to the left of +x.
+    let path = |pts: &[[f64; 2]]| pts.iter().map(|p| format!("{:.1},{:.1}", p[0] - x0 + pad, y1 - p[1] + pad)).collect::<Vec<_>>().join(" ");
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w:.0} {h:.0}\" width=\"600\" height=\"{:.0}\">\n\
+<title>{name}, {len:.0} m</title>\n\
+<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n\
+<polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n\
+<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"8\" fill=\"red\"/>\n\
+<text x=\"{pad}\" y=\"{:.0}\" font-size=\"{:.0}\" font-family=\"sans-serif\">{name}, {len:.0} m, start at the red dot, driving to +x</text>\n</svg>\n",
+        600.0 * h / w.max(1.0),
+        path(&left),
+        path(&right),
+        -x0 + pad,
+        y1 + pad,
+        h - font / 2.0,
+        font,
+        name = track.name,
+        len = track.length,
+    )
 }
 
 fn stem(p: &std::path::Path) -> String {

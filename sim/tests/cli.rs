@@ -39,3 +39,24 @@ fn plan_refuses_bad_settings_and_unknown_tracks() {
     assert!(!track.status.success());
     assert!(String::from_utf8_lossy(&track.stderr).contains("cannot load track `no-such-track`"), "{}", String::from_utf8_lossy(&track.stderr));
 }
+
+/// `sim generate` writes each generated course as TORCS XML that loads as
+/// the same track as its name, and a map; the planner drives the name.
+#[test]
+fn generate_writes_the_named_courses_xml_and_map() {
+    let dir = std::env::temp_dir().join(format!("sim-generate-{}", std::process::id()));
+    let out = sim(&["generate", "--seeds", "3,4", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for seed in [3, 4] {
+        let xml = dir.join(format!("gen-{seed}.xml"));
+        let from_file = sim::Track::from_file(&xml).expect("the XML loads");
+        let by_name = sim::Track::load(&format!("gen-{seed}")).expect("the name loads");
+        assert_eq!(from_file.segments, by_name.segments);
+        let svg = std::fs::read_to_string(dir.join(format!("gen-{seed}.svg"))).expect("a map");
+        assert!(svg.starts_with("<svg") && svg.contains("<polyline"), "{svg}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let plan = sim(&["plan", "--tracks", "gen-3", "--rounds", "0", "--laps", "1"]);
+    assert!(plan.status.success(), "{}", String::from_utf8_lossy(&plan.stderr));
+    assert!(String::from_utf8_lossy(&plan.stdout).starts_with("gen-3"), "{}", String::from_utf8_lossy(&plan.stdout));
+}

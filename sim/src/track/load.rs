@@ -60,8 +60,9 @@ pub const BUNDLED_TRACKS: &[(&str, &str)] = &[
 ];
 
 impl Track {
-    /// Loads a track by file path, or by name: the project's bundled tracks
-    /// first, then `<torcs data>/tracks/<category>/<name>/<name>.xml`.
+    /// Loads a track by file path, or by name: a generated course
+    /// (`gen-SEED`, [`super::generate`]), the project's bundled tracks, then
+    /// `<torcs data>/tracks/<category>/<name>/<name>.xml`.
     pub fn load(name_or_path: &str) -> Result<Track, TrackError> {
         Track::load_from(name_or_path, &torcs_data_dir())
     }
@@ -72,10 +73,13 @@ impl Track {
         if name_or_path.ends_with(".xml") || as_path.is_file() {
             return Track::from_file(as_path);
         }
+        if let Some(seed) = super::generate::seed_of(name_or_path) {
+            return Track::parse(&super::generate::xml(seed), Path::new(&format!("<generated>/{name_or_path}.xml")));
+        }
         if let Some((name, text)) = BUNDLED_TRACKS.iter().find(|(n, _)| *n == name_or_path) {
             return Track::parse(text, Path::new(&format!("<bundled>/{name}.xml")));
         }
-        let mut searched = vec![PathBuf::from("<bundled tracks>")];
+        let mut searched = vec![PathBuf::from("<bundled tracks>"), PathBuf::from("<generated tracks: gen-SEED>")];
         for category in ["road", "oval", "dirt"] {
             let dir = torcs_data.join("tracks").join(category);
             let file = dir.join(name_or_path).join(format!("{name_or_path}.xml"));

@@ -11,6 +11,7 @@
 //! line, `to_middle` from the centre line, positive to the left (SCR's
 //! `trackPos = to_middle / (width / 2)`).
 
+pub mod generate;
 mod load;
 mod raycast;
 

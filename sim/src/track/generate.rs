@@ -1,0 +1,349 @@
+//! Generated road courses: `gen-SEED` names a closed road made from the seed
+//! alone, so a student can be taught on as many tracks as it needs beside
+//! torcs-data's few (docs/RESULTS.md section 26).
+//!
+//! A course is a start straight, then corners (arcs of random radius and
+//! angle, left and right) with straights of random length between them; the
+//! corners' angles are scaled so the loop turns once, and the loop is closed
+//! by solving for two straights' lengths (a 2x2 linear system: the end
+//! point is linear in the straights' lengths). A course whose road would
+//! come near itself is thrown away and the next one drawn. Its height is a
+//! sum of sines of the distance along the lap, periodic, so the ring closes
+//! in height too. Everything comes out as TORCS track XML, read by the same
+//! loader as torcs-data's tracks.
+
+use std::{f64::consts::PI, fmt::Write as _, path::Path};
+
+use super::Track;
+use crate::rng::Rng;
+
+/// The name prefix of a generated track: `gen-42`.
+pub const PREFIX: &str = "gen-";
+
+/// Draws before giving up on a seed (seen: one in 3 to 10 draws closes and
+/// keeps clear of itself).
+const MAX_DRAWS: usize = 10_000;
+
+/// The seed a generated track's name stands for (`gen-42` -> 42).
+pub fn seed_of(name: &str) -> Option<u64> {
+    name.strip_prefix(PREFIX)?.parse().ok()
+}
+
+/// One piece of the centre line, before it is written out.
+#[derive(Clone, Copy, Debug)]
+enum Piece {
+    Straight { length: f64 },
+    /// `angle` signed: + turns left.
+    Arc { radius: f64, angle: f64 },
+}
+
+impl Piece {
+    fn length(&self) -> f64 {
+        match *self {
+            Piece::Straight { length } => length,
+            Piece::Arc { radius, angle } => radius * angle.abs(),
+        }
+    }
+
+    /// Where the piece ends from (0, 0) at `heading`, and its end heading.
+    fn displacement(&self, heading: f64) -> ([f64; 2], f64) {
+        match *self {
+            Piece::Straight { length } => ([length * heading.cos(), length * heading.sin()], heading),
+            Piece::Arc { radius, angle } => {
+                // The signed radius folds left and right into one formula.
+                let rho = radius * angle.signum();
+                let end = heading + angle;
+                ([rho * (end.sin() - heading.sin()), rho * (heading.cos() - end.cos())], end)
+            }
+        }
+    }
+}
+
+/// What a generated course is drawn from.
+struct Layout {
+    width: f64,
+    /// Grass beside the road, left and right, m.
+    sides: [f64; 2],
+    pieces: Vec<Piece>,
+    /// Height over the lap: (amplitude m, waves per lap, phase rad).
+    hills: Vec<(f64, f64, f64)>,
+}
+
+/// The track `gen-SEED` as TORCS track XML.
+pub fn xml(seed: u64) -> String {
+    let mut rng = Rng::new(seed ^ 0x6765_6e2d_7472_6b73);
+    for _ in 0..MAX_DRAWS {
+        let Some(layout) = draw(&mut rng) else { continue };
+        let text = write_xml(seed, &layout);
+        let Ok(track) = Track::parse(&text, Path::new("<generated>")) else { continue };
+        if keeps_clear(&track, clearance(&layout)) {
+            return text;
+        }
+    }
+    // Unreachable in practice (see MAX_DRAWS); a plain oval keeps the
+    // function total.
+    let oval = Layout {
+        width: 12.0,
+        sides: [5.0, 5.0],
+        pieces: vec![
+            Piece::Straight { length: 400.0 },
+            Piece::Arc { radius: 100.0, angle: PI },
+            Piece::Straight { length: 400.0 },
+            Piece::Arc { radius: 100.0, angle: PI },
+        ],
+        hills: Vec::new(),
+    };
+    write_xml(seed, &oval)
+}
+
+/// The road and its sides, edge to edge, plus room between two passes of
+/// the road that come near each other, m.
+fn clearance(layout: &Layout) -> f64 {
+    layout.width + layout.sides[0] + layout.sides[1] + 5.0
+}
+
+/// One draw; `None` when it cannot be closed with sane straights.
+fn draw(rng: &mut Rng) -> Option<Layout> {
+    let uniform = |rng: &mut Rng, lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
+    let width = (uniform(rng, 10.0, 15.0) * 2.0).round() / 2.0;
+    let sides = [uniform(rng, 3.0, 10.0).round(), uniform(rng, 3.0, 10.0).round()];
+    let min_radius = (width + sides[0] + sides[1] + 5.0) / 2.0;
+    // The loop turns once, left (counter-clockwise) or right.
+    let turn = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
+    let corners = 6 + rng.below(9);
+    let mut angles = Vec::with_capacity(corners);
+    let mut radii = Vec::with_capacity(corners);
+    for _ in 0..corners {
+        // Hairpins, medium and fast corners, as torcs-data's road tracks have.
+        let radius = match rng.next_f64() {
+            p if p < 0.25 => uniform(rng, 15.0, 35.0),
+            p if p < 0.65 => uniform(rng, 35.0, 90.0),
+            _ => uniform(rng, 90.0, 300.0),
+        };
+        radii.push(radius.max(min_radius).round());
+        let sign = if rng.next_f64() < 0.65 { turn } else { -turn };
+        angles.push(sign * uniform(rng, 20.0, 150.0).to_radians());
+    }
+    // Scale the corners that turn the loop's way so the angles add up to
+    // one turn.
+    let (with, against): (f64, f64) = angles.iter().fold((0.0, 0.0), |(w, a), &x| if x * turn > 0.0 { (w + x.abs(), a) } else { (w, a + x.abs()) });
+    if with == 0.0 {
+        return None;
+    }
+    let scale = (2.0 * PI + against) / with;
+    if !(0.4..=2.5).contains(&scale) {
+        return None;
+    }
+    for a in angles.iter_mut().filter(|a| **a * turn > 0.0) {
+        *a *= scale;
+    }
+    if angles.iter().any(|a| a.abs() > PI) {
+        return None;
+    }
+    // Straights: one after each corner (none, for a compound corner or an
+    // S, a quarter of the time), the last one the finish straight.
+    let mut pieces = vec![Piece::Straight { length: 0.0 }];
+    for (i, (&radius, &angle)) in radii.iter().zip(&angles).enumerate() {
+        pieces.push(Piece::Arc { radius, angle });
+        let length = if i + 1 == corners {
+            uniform(rng, 100.0, 400.0)
+        } else if rng.next_f64() < 0.25 {
+            0.0
+        } else {
+            uniform(rng, 20.0, 350.0)
+        };
+        pieces.push(Piece::Straight { length: length.round() });
+    }
+    close(&mut pieces)?;
+    let lap: f64 = pieces.iter().map(Piece::length).sum();
+    if !(1500.0..=6000.0).contains(&lap) {
+        return None;
+    }
+    // Hills: a third of the courses flat, the rest up to about 8 % grade.
+    let mut hills = Vec::new();
+    if rng.next_f64() > 1.0 / 3.0 {
+        for waves in 1..=3 {
+            let steepest = 0.08 / 3.0;
+            let amplitude = uniform(rng, 0.0, steepest * lap / (2.0 * PI * waves as f64));
+            hills.push((amplitude, waves as f64, uniform(rng, 0.0, 2.0 * PI)));
+        }
+    }
+    Some(Layout { width, sides, pieces, hills })
+}
+
+/// Sets the start straight's length (heading +x) and one other straight's
+/// so the loop ends where it starts; `None` when no straight is far enough
+/// from parallel to the start, or a length would come out too short.
+fn close(pieces: &mut [Piece]) -> Option<()> {
+    let mut end = [0.0f64, 0.0];
+    let mut heading = 0.0f64;
+    let mut best: Option<(usize, f64)> = None;
+    for (i, piece) in pieces.iter().enumerate() {
+        if i > 0 && i + 1 < pieces.len() && matches!(piece, Piece::Straight { .. }) && best.is_none_or(|(_, h)| heading.sin().abs() > h.sin().abs()) {
+            best = Some((i, heading));
+        }
+        let (d, h) = piece.displacement(heading);
+        end = [end[0] + d[0], end[1] + d[1]];
+        heading = h;
+    }
+    let (k, h) = best?;
+    if h.sin().abs() < 0.3 {
+        return None;
+    }
+    // The straight k already has a length: solve for what it adds.
+    // start * (1, 0) + extra * (cos h, sin h) = -end.
+    let extra = -end[1] / h.sin();
+    let start = -end[0] - extra * h.cos();
+    let Piece::Straight { length } = &mut pieces[k] else { return None };
+    *length += extra;
+    if start < 150.0 || *length < 20.0 {
+        return None;
+    }
+    pieces[0] = Piece::Straight { length: start };
+    Some(())
+}
+
+/// Whether every two points of the centre line more than half a turn of
+/// `clearance` apart along the lap are at least `clearance` apart on the
+/// ground (closer than that along the lap, a corner of radius
+/// `clearance / 2` or more keeps them apart by itself).
+fn keeps_clear(track: &Track, clearance: f64) -> bool {
+    const STEP: f64 = 4.0;
+    let n = (track.length / STEP) as usize;
+    let points: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let pos = track.pos_at(i as f64 * STEP, 0.0);
+            track.segments[pos.segment].world(pos.along, 0.0)
+        })
+        .collect();
+    let near = (PI * clearance / STEP).ceil() as usize;
+    (0..n).all(|i| {
+        (i + near..n).filter(|j| n - j + i >= near).all(|j| {
+            let (a, b) = (points[i], points[j]);
+            (a[0] - b[0]).hypot(a[1] - b[1]) >= clearance
+        })
+    })
+}
+
+/// The height of the lap's centre line `s` m along, and its slope.
+fn height(hills: &[(f64, f64, f64)], lap: f64, s: f64) -> (f64, f64) {
+    hills.iter().fold((0.0, 0.0), |(z, dz), &(a, waves, phase)| {
+        let k = 2.0 * PI * waves / lap;
+        (z + a * (k * s + phase).sin(), dz + a * k * (k * s + phase).cos())
+    })
+}
+
+/// Writes a layout as TORCS XML: long pieces split at 100 m so the height
+/// profile's splines follow the hills.
+fn write_xml(seed: u64, layout: &Layout) -> String {
+    let lap: f64 = layout.pieces.iter().map(Piece::length).sum();
+    let mut x = String::new();
+    let name = format!("{PREFIX}{seed}");
+    let _ = write!(
+        x,
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<!-- {name}: generated by opgd-torcs's simulator from seed {seed} (sim::track::generate). -->
+<params name="{name}" type="trackdef" mode="mw">
+  <section name="Header">
+    <attstr name="name" val="{name}"/>
+    <attstr name="category" val="road"/>
+    <attnum name="version" val="4"/>
+    <attstr name="author" val="opgd-torcs (generated)"/>
+  </section>
+  <section name="Main Track">
+    <attnum name="width" unit="m" val="{width}"/>
+    <attstr name="surface" val="asphalt"/>
+    <attnum name="profil steps length" unit="m" val="10"/>
+    <section name="Left Side"><attnum name="width" unit="m" val="{left}"/><attstr name="surface" val="grass"/></section>
+    <section name="Right Side"><attnum name="width" unit="m" val="{right}"/><attstr name="surface" val="grass"/></section>
+    <section name="Track Segments">
+"#,
+        width = layout.width,
+        left = layout.sides[0],
+        right = layout.sides[1],
+    );
+    let mut s = 0.0;
+    let mut index = 0;
+    for piece in &layout.pieces {
+        let length = piece.length();
+        if length <= 0.0 {
+            continue;
+        }
+        let parts = (length / 100.0).ceil().max(1.0);
+        for _ in 0..parts as usize {
+            let part = length / parts;
+            let (z0, dz0) = height(&layout.hills, lap, s);
+            let (z1, dz1) = height(&layout.hills, lap, s + part);
+            let _ = write!(x, "      <section name=\"s{index}\">");
+            match *piece {
+                Piece::Straight { .. } => {
+                    let _ = write!(x, "<attstr name=\"type\" val=\"str\"/><attnum name=\"lg\" unit=\"m\" val=\"{part:.9}\"/>");
+                }
+                Piece::Arc { radius, angle } => {
+                    let kind = if angle > 0.0 { "lft" } else { "rgt" };
+                    let arc = (angle.abs() / parts).to_degrees();
+                    let _ = write!(x, "<attstr name=\"type\" val=\"{kind}\"/><attnum name=\"radius\" unit=\"m\" val=\"{radius}\"/><attnum name=\"arc\" unit=\"deg\" val=\"{arc:.9}\"/>");
+                }
+            }
+            let _ = writeln!(
+                x,
+                "<attnum name=\"z start\" unit=\"m\" val=\"{z0:.6}\"/><attnum name=\"z end\" unit=\"m\" val=\"{z1:.6}\"/>\
+<attnum name=\"profil start tangent\" val=\"{dz0:.6}\"/><attnum name=\"profil end tangent\" val=\"{dz1:.6}\"/></section>"
+            );
+            s += part;
+            index += 1;
+        }
+    }
+    x.push_str(
+        r#"    </section>
+  </section>
+  <section name="Surfaces">
+    <section name="asphalt"><attnum name="friction" val="1.2"/><attnum name="rolling resistance" val="0.001"/></section>
+    <section name="grass"><attnum name="friction" val="0.4"/><attnum name="rolling resistance" val="0.01"/><attnum name="roughness" val="0.05"/><attnum name="roughness wavelength" val="0.5"/></section>
+    <section name="barrier"><attnum name="friction" val="0.0"/><attnum name="dammage" val="10"/></section>
+  </section>
+</params>
+"#,
+    );
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_generated_track_closes_and_is_the_same_for_the_same_seed() {
+        for seed in 0..20 {
+            let text = xml(seed);
+            assert_eq!(text, xml(seed), "seed {seed}");
+            let track = Track::parse(&text, Path::new("<generated>")).unwrap();
+            assert!((1500.0..=6100.0).contains(&track.length), "seed {seed}: {} m", track.length);
+            let last = track.segments.last().unwrap();
+            let end = last.world(last.length, 0.0);
+            assert!(end[0].hypot(end[1]) < 1e-3, "seed {seed}: ends {end:?} from the start");
+            assert!(super::super::wrap_angle(last.heading_at(last.length)).abs() < 1e-6, "seed {seed}");
+        }
+        assert_ne!(xml(1), xml(2));
+    }
+
+    #[test]
+    fn a_road_that_comes_back_near_itself_is_refused() {
+        // Two ovals: with 12 m corners the straights pass 24 m apart, closer
+        // than the road and its grass need (27 m); with 100 m ones, 200 m.
+        let oval = |radius: f64| Layout {
+            width: 12.0,
+            sides: [5.0, 5.0],
+            pieces: vec![
+                Piece::Straight { length: 400.0 },
+                Piece::Arc { radius, angle: PI },
+                Piece::Straight { length: 400.0 },
+                Piece::Arc { radius, angle: PI },
+            ],
+            hills: Vec::new(),
+        };
+        let clear = |l: &Layout| keeps_clear(&Track::parse(&write_xml(0, l), Path::new("<generated>")).unwrap(), clearance(l));
+        assert!(!clear(&oval(12.0)));
+        assert!(clear(&oval(100.0)));
+    }
+}
