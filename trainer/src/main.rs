@@ -155,8 +155,8 @@ struct TrainArgs {
     /// Algorithm.
     #[arg(long, value_enum, default_value = "opgd")]
     algo: Algo,
-    /// Track (bundled, torcs-data name, or XML path) for the simulator; a
-    /// comma-separated list trains one policy on all of them (each episode
+    /// Track (bundled, torcs-data name, gen-SEED for a generated road
+    /// course, or XML path) for the simulator; a comma-separated list trains one policy on all of them (each episode
     /// on one, drawn by its seed; evaluations and best.model drive every
     /// one of them)
     #[arg(long, default_value = "opgd-speedway")]
@@ -395,7 +395,9 @@ struct TrainArgs {
     /// or TRACK.plan, a planner's settings as JSON (`{"grip": 1.7, "aero":
     /// 0.0015, "brake": 15, "margin": 2, "rounds": 60, "laps": 3}`: a
     /// driver that knows the track's geometry and learns its speeds in the
-    /// simulator when the run starts; `sim plan` shows its laps)
+    /// simulator when the run starts; `sim plan` shows its laps), else
+    /// default.plan, the settings for every track without its own teacher
+    /// (generated tracks, gen-SEED: `sim generate`)
     #[arg(long)]
     teachers: Option<PathBuf>,
     /// Rounds of --imitate: after the first (the teacher drives), each

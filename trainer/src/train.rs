@@ -415,16 +415,15 @@ pub fn make_agent(config: &TrainConfig, device: Device) -> Result<Box<dyn Agent>
 
 /// Opens the environment of a config.
 pub fn make_env(config: &TrainConfig) -> Result<Box<dyn Env>> {
-    let tracks = if config.env == "sim" {
-        config
-            .tracks()
-            .iter()
-            .map(|t| Track::load(t).map(Arc::new).with_context(|| format!("cannot load track `{t}`")))
-            .collect::<Result<Vec<_>>>()?
-    } else {
-        Vec::new()
-    };
-    env::open(&config.env, tracks, config.rules())
+    env::open(&config.env, load_tracks(config)?, config.rules())
+}
+
+/// The embedded simulator's training tracks (none for an SCR server).
+fn load_tracks(config: &TrainConfig) -> Result<Vec<Arc<Track>>> {
+    if config.env != "sim" {
+        return Ok(Vec::new());
+    }
+    config.tracks().iter().map(|t| Track::load(t).map(Arc::new).with_context(|| format!("cannot load track `{t}`"))).collect()
 }
 
 /// The model file of an agent, with `policy` (the actor or its average) as
@@ -597,10 +596,11 @@ pub fn train(config: &TrainConfig, out: &Path, resume: bool, device: Device, qui
     let config = &resumed;
     let mut events = Events::rewrite(out, &crate::metrics::read(&metrics_path)?)?;
 
-    let mut env = make_env(config)?;
+    let tracks = load_tracks(config)?;
+    let mut env = env::open(&config.env, tracks.clone(), config.rules())?;
     let mut rng = Rng::from_state(progress.rng);
     if config.imitation_steps > 0 && !progress.imitated {
-        let loss = imitate(agent.as_mut(), env.as_mut(), config, &mut replay, &mut rng, device, quiet)?;
+        let loss = imitate(agent.as_mut(), env.as_mut(), &tracks, config, &mut replay, &mut rng, device, quiet)?;
         if !quiet {
             eprintln!("trainer: imitation warm start, {} steps, actor MSE {loss:.5}", config.imitation_steps);
         }
@@ -899,8 +899,9 @@ enum Teacher<'a> {
 }
 
 /// The warm start's teachers: `config.teachers/TRACK.model`, else
-/// `TRACK.plan`, for each training track, in `config.tracks()` order
-/// (none without teachers).
+/// `TRACK.plan`, else `default.plan` (one planner's settings for every
+/// track without its own teacher: generated tracks, say), for each training
+/// track, in `config.tracks()` order (none without teachers).
 fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
     let Some(dir) = &config.teachers else { return Ok(Vec::new()) };
     anyhow::ensure!(config.env == "sim", "teachers label the embedded simulator's tracks (--env sim)");
@@ -908,7 +909,8 @@ fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
         .tracks()
         .iter()
         .map(|track| {
-            let (model, plan) = (dir.join(format!("{track}.model")), dir.join(format!("{track}.plan")));
+            let (model, own_plan) = (dir.join(format!("{track}.model")), dir.join(format!("{track}.plan")));
+            let plan = if own_plan.exists() { own_plan } else { dir.join("default.plan") };
             if plan.exists() && !model.exists() {
                 let text = fs::read_to_string(&plan).with_context(|| format!("cannot read {}", plan.display()))?;
                 let settings: PlannerConfig =
@@ -916,7 +918,7 @@ fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
                 settings.check().map_err(|e| anyhow::anyhow!("{}: {e}", plan.display()))?;
                 return Ok(TeacherFile::Plan(plan, settings));
             }
-            let bytes = fs::read(&model).with_context(|| format!("no teacher for `{track}`: cannot read {} (nor a {})", model.display(), plan.display()))?;
+            let bytes = fs::read(&model).with_context(|| format!("no teacher for `{track}`: cannot read {} (nor a {track}.plan or default.plan there)", model.display()))?;
             Ok(TeacherFile::Model(model, bytes))
         })
         .collect()
@@ -925,7 +927,7 @@ fn teacher_files(config: &TrainConfig) -> Result<Vec<TeacherFile>> {
 /// Loads a teacher: a model into `weights` (sized here), checked against
 /// the run (its observation and gearbox must be the student's), or a plan
 /// learned on `track`.
-fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, weights: &'a mut Vec<f32>, quiet: bool) -> Result<Teacher<'a>> {
+fn load_teacher<'a>(config: &TrainConfig, track: &Arc<Track>, file: &'a TeacherFile, weights: &'a mut Vec<f32>, quiet: bool) -> Result<Teacher<'a>> {
     match file {
         TeacherFile::Model(path, bytes) => {
             *weights = vec![0.0; export::weights_needed(bytes).with_context(|| format!("{}", path.display()))?];
@@ -935,11 +937,10 @@ fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, we
             Ok(Teacher::Model(Box::new(model)))
         }
         TeacherFile::Plan(path, settings) => {
-            let t = Arc::new(Track::load(track).with_context(|| format!("{}: cannot load track `{track}`", path.display()))?);
-            let (plan, drive) = Plan::learn(&t, settings);
+            let (plan, drive) = Plan::learn(track, settings);
             if !quiet {
                 let best = drive.best_lap.map_or("no lap".into(), |l| format!("best lap {l:.3} s"));
-                eprintln!("teacher for {track}: a plan, {} after {} learning rounds, {best}", if drive.clean { "clean" } else { "not clean" }, drive.rounds);
+                eprintln!("teacher for {} ({}): a plan, {} after {} learning rounds, {best}", track.name, path.display(), if drive.clean { "clean" } else { "not clean" }, drive.rounds);
             }
             Ok(Teacher::Plan(plan))
         }
@@ -953,9 +954,11 @@ fn load_teacher<'a>(config: &TrainConfig, track: &str, file: &'a TeacherFile, we
 /// (MSE) onto the teacher's clean actions. Later rounds drive the actor
 /// instead, labelled by the teacher (see `imitation_rounds`). Returns the
 /// final MSE.
+#[allow(clippy::too_many_arguments)]
 fn imitate(
     agent: &mut dyn Agent,
     env: &mut dyn Env,
+    tracks: &[Arc<Track>],
     config: &TrainConfig,
     replay: &mut Replay,
     rng: &mut Rng,
@@ -967,7 +970,7 @@ fn imitate(
     let mut weights = vec![Vec::new(); files.len()];
     let teachers: Vec<Teacher> = files
         .iter()
-        .zip(config.tracks())
+        .zip(tracks)
         .zip(weights.iter_mut())
         .map(|((file, track), w)| load_teacher(config, track, file, w, quiet))
         .collect::<Result<_>>()?;

@@ -1035,6 +1035,26 @@ fn a_plan_file_makes_the_planner_a_tracks_teacher() {
     assert!(negative.contains("g-track-1.plan") && negative.contains("grip must be a positive number"), "{negative}");
 }
 
+/// `default.plan` teaches every track without its own teacher (a generated
+/// course, say), and a track's own `TRACK.plan` comes first.
+#[test]
+fn a_default_plan_teaches_the_tracks_without_their_own() {
+    use sim::planner::PlannerConfig;
+    let (dir, settings) = plan_teachers_dir("default-plan");
+    let on = |track: &str| TrainConfig { track: track.into(), ..plan_student_config(&dir, 100) };
+    let bad = serde_json::to_string(&PlannerConfig { grip: -1.0, ..settings }).unwrap();
+    std::fs::write(dir.join("default.plan"), bad).unwrap();
+    train(&on("g-track-1"), &run_dir("default-plan-own"), false, Device::Cpu, true).expect("g-track-1 is taught by its own plan");
+    let refused = format!("{:#}", train(&on("gen-5"), &run_dir("default-plan-bad"), false, Device::Cpu, true).unwrap_err());
+    assert!(refused.contains("default.plan") && refused.contains("grip must be a positive number"), "{refused}");
+    std::fs::write(dir.join("default.plan"), serde_json::to_string(&settings).unwrap()).unwrap();
+    let out = run_dir("default-plan-gen");
+    train(&on("gen-5"), &out, false, Device::Cpu, true).expect("gen-5 is taught by default.plan");
+    std::fs::remove_file(dir.join("default.plan")).unwrap();
+    let missing = format!("{:#}", train(&on("gen-5"), &run_dir("default-plan-none"), false, Device::Cpu, true).unwrap_err());
+    assert!(missing.contains("no teacher for `gen-5`"), "{missing}");
+}
+
 /// With --imitate-mirror a student also learns the mirror image of the
 /// states it is taught: on a mirrored state it steers the other way and
 /// works the pedals alike, where a student of one direction only does not,
