@@ -241,15 +241,23 @@ fn run() -> Result<()> {
 
 /// A plan view of a track: its road's edges, and the start line.
 fn map_svg(track: &Track) -> String {
+    // A straight needs its ends only; an arc a point every tenth of a radian.
     let edge = |side: f64| -> Vec<[f64; 2]> {
-        let n = (track.length / 5.0) as usize;
-        (0..=n)
-            .map(|i| {
-                let pos = track.pos_at(i as f64 * track.length / n as f64, 0.0);
-                let seg = &track.segments[pos.segment];
-                seg.world(pos.along, side * seg.width / 2.0)
-            })
-            .collect()
+        let mut points = Vec::new();
+        for (i, seg) in track.segments.iter().enumerate() {
+            let offset = side * seg.width / 2.0;
+            let straight_before = i > 0 && track.segments[i - 1].kind == sim::track::Kind::Straight;
+            match seg.kind {
+                sim::track::Kind::Straight if straight_before => {}
+                sim::track::Kind::Straight => points.push(seg.world(0.0, offset)),
+                _ => {
+                    let n = (seg.arc / 0.1).ceil().max(1.0) as usize;
+                    points.extend((0..n).map(|k| seg.world(seg.length * k as f64 / n as f64, offset)));
+                }
+            }
+        }
+        points.push(points[0]);
+        points
     };
     let (left, right) = (edge(1.0), edge(-1.0));
     let all = left.iter().chain(&right);
@@ -258,17 +266,17 @@ fn map_svg(track: &Track) -> String {
     let pad = 20.0;
     let w = x1 - x0 + 2.0 * pad;
     // Room under the map for its caption.
-    let font = (w / 40.0).max(12.0);
+    let font = (w.max(y1 - y0) / 20.0).max(12.0);
     let h = y1 - y0 + 2.0 * pad + 2.0 * font;
     // SVG's y grows downwards; the track's to the left of +x.
-    let path = |pts: &[[f64; 2]]| pts.iter().map(|p| format!("{:.1},{:.1}", p[0] - x0 + pad, y1 - p[1] + pad)).collect::<Vec<_>>().join(" ");
+    let path = |pts: &[[f64; 2]]| pts.iter().map(|p| format!("{:.0},{:.0}", p[0] - x0 + pad, y1 - p[1] + pad)).collect::<Vec<_>>().join(" ");
     format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {w:.0} {h:.0}\" width=\"600\" height=\"{:.0}\">\n\
 <title>{name}, {len:.0} m</title>\n\
 <polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n\
 <polyline points=\"{}\" fill=\"none\" stroke=\"black\" stroke-width=\"2\"/>\n\
 <circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"8\" fill=\"red\"/>\n\
-<text x=\"{pad}\" y=\"{:.0}\" font-size=\"{:.0}\" font-family=\"sans-serif\">{name}, {len:.0} m, start at the red dot, driving to +x</text>\n</svg>\n",
+<text x=\"{pad}\" y=\"{:.0}\" font-size=\"{:.0}\" font-family=\"sans-serif\">{name}, {len:.0} m (start: the dot)</text>\n</svg>\n",
         600.0 * h / w.max(1.0),
         path(&left),
         path(&right),
