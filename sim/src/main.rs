@@ -31,12 +31,16 @@ enum Command {
     /// and print the learned plan's laps (sim::planner: a teacher that
     /// knows the track).
     Plan(PlanArgs),
-    /// Write generated road courses (`gen-SEED`, any track option takes
+    /// Write generated road courses (`gen2-SEED`: any track option takes
     /// that name) as TORCS track XML, with an SVG map of each.
     Generate {
         /// Seeds, comma-separated.
         #[arg(long, value_delimiter = ',', required = true)]
         seeds: Vec<u64>,
+        /// The family: `gen` (flat corners, gentle hills) or `gen2` (banked
+        /// corners, steeper hills, narrower grass).
+        #[arg(long, default_value = "gen2")]
+        family: String,
         /// Folder for gen-SEED.xml and gen-SEED.svg (made if missing).
         #[arg(long)]
         out: PathBuf,
@@ -207,13 +211,18 @@ fn run() -> Result<()> {
     match Cli::parse().command {
         Command::Serve(args) => serve(args),
         Command::Plan(args) => plan(args),
-        Command::Generate { seeds, out } => {
+        Command::Generate { seeds, family, out } => {
+            use sim::track::generate;
+            let Some(family) = generate::FAMILIES.into_iter().find(|f| f.prefix.trim_end_matches('-') == family) else {
+                let known: Vec<&str> = generate::FAMILIES.iter().map(|f| f.prefix.trim_end_matches('-')).collect();
+                anyhow::bail!("no family `{family}` of generated courses (known: {})", known.join(", "));
+            };
             std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
             for seed in seeds {
-                let name = format!("{}{seed}", sim::track::generate::PREFIX);
+                let name = format!("{}{seed}", family.prefix);
                 let track = Track::load(&name)?;
                 let xml = out.join(format!("{name}.xml"));
-                std::fs::write(&xml, sim::track::generate::xml(seed)).with_context(|| format!("cannot write {}", xml.display()))?;
+                std::fs::write(&xml, generate::xml(family, seed)).with_context(|| format!("cannot write {}", xml.display()))?;
                 let svg = out.join(format!("{name}.svg"));
                 std::fs::write(&svg, map_svg(&track)).with_context(|| format!("cannot write {}", svg.display()))?;
                 let corners = track.segments.windows(2).filter(|w| w[0].kind != w[1].kind && w[1].kind != sim::track::Kind::Straight).count();

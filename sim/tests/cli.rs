@@ -45,17 +45,22 @@ fn plan_refuses_bad_settings_and_unknown_tracks() {
 #[test]
 fn generate_writes_the_named_courses_xml_and_map() {
     let dir = std::env::temp_dir().join(format!("sim-generate-{}", std::process::id()));
-    let out = sim(&["generate", "--seeds", "3,4", "--out", dir.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for seed in [3, 4] {
-        let xml = dir.join(format!("gen-{seed}.xml"));
-        let from_file = sim::Track::from_file(&xml).expect("the XML loads");
-        let by_name = sim::Track::load(&format!("gen-{seed}")).expect("the name loads");
-        assert_eq!(from_file.segments, by_name.segments);
-        let svg = std::fs::read_to_string(dir.join(format!("gen-{seed}.svg"))).expect("a map");
-        assert!(svg.starts_with("<svg") && svg.contains("<polyline"), "{svg}");
+    for (family, seeds) in [("gen", "3,4"), ("gen2", "3")] {
+        let out = sim(&["generate", "--family", family, "--seeds", seeds, "--out", dir.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        for seed in seeds.split(',') {
+            let name = format!("{family}-{seed}");
+            let from_file = sim::Track::from_file(&dir.join(format!("{name}.xml"))).expect("the XML loads");
+            let by_name = sim::Track::load(&name).expect("the name loads");
+            assert_eq!(from_file.segments, by_name.segments);
+            let svg = std::fs::read_to_string(dir.join(format!("{name}.svg"))).expect("a map");
+            assert!(svg.starts_with("<svg") && svg.contains("<polyline"), "{svg}");
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
+    let unknown = sim(&["generate", "--family", "gen9", "--seeds", "1", "--out", dir.to_str().unwrap()]);
+    assert!(!unknown.status.success());
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("no family `gen9`"), "{}", String::from_utf8_lossy(&unknown.stderr));
     let plan = sim(&["plan", "--tracks", "gen-3", "--rounds", "0", "--laps", "1"]);
     assert!(plan.status.success(), "{}", String::from_utf8_lossy(&plan.stderr));
     assert!(String::from_utf8_lossy(&plan.stdout).starts_with("gen-3"), "{}", String::from_utf8_lossy(&plan.stdout));

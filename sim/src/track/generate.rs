@@ -1,6 +1,9 @@
-//! Generated road courses: `gen-SEED` names a closed road made from the seed
-//! alone, so a student can be taught on as many tracks as it needs beside
-//! torcs-data's few (docs/RESULTS.md section 26).
+//! Generated road courses: `gen-SEED` and `gen2-SEED` name a closed road
+//! made from the seed alone, so a student can be taught on as many tracks
+//! as it needs beside torcs-data's few (docs/RESULTS.md section 26). Each
+//! prefix is a [`Family`] of courses; a family never changes once results
+//! name it (a new kind of course is a new family), so `gen-7` is the same
+//! road in every revision.
 //!
 //! A course is a start straight, then corners (arcs of random radius and
 //! angle, left and right) with straights of random length between them; the
@@ -17,17 +20,50 @@ use std::{f64::consts::PI, fmt::Write as _, path::Path};
 use super::Track;
 use crate::rng::Rng;
 
-/// The name prefix of a generated track: `gen-42`.
-pub const PREFIX: &str = "gen-";
+/// What a family of generated courses is drawn from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Family {
+    /// The name prefix: `gen-42`.
+    pub prefix: &'static str,
+    /// Mixed into each seed, so one seed draws unrelated courses in two
+    /// families.
+    salt: u64,
+    /// The road's width, m (uniform).
+    width: (f64, f64),
+    /// The grass beside it, each side, m (uniform).
+    sides: (f64, f64),
+    /// The steepest grade of the hills (tan), and the most waves a sine
+    /// of them makes over a lap.
+    steepest: f64,
+    most_waves: usize,
+    /// The share of corners banked into the turn, and their banking's
+    /// range at the apex, rad (0: flat corners).
+    banked: f64,
+    banking: (f64, f64),
+}
+
+/// The first family: flat corners, long gentle hills, 3-10 m of grass.
+pub const GEN1: Family =
+    Family { prefix: "gen-", salt: 0x6765_6e2d_7472_6b73, width: (10.0, 15.0), sides: (3.0, 10.0), steepest: 0.08, most_waves: 3, banked: 0.0, banking: (0.0, 0.0) };
+
+/// The second: more like torcs-data's road tracks where the first family's
+/// students left them (docs/RESULTS.md section 26): corners banked up to 7
+/// %, hills up to 12 % and shorter, grass as narrow as 1 m, roads from 9 m.
+pub const GEN2: Family =
+    Family { prefix: "gen2-", salt: 0x6765_6e32_2d74_726b, width: (9.0, 15.0), sides: (1.0, 10.0), steepest: 0.12, most_waves: 8, banked: 0.6, banking: (0.02, 0.07) };
+
+/// Every family, by prefix.
+pub const FAMILIES: [Family; 2] = [GEN1, GEN2];
+
+/// The family and seed a generated track's name stands for (`gen2-42` ->
+/// (GEN2, 42)).
+pub fn family_and_seed(name: &str) -> Option<(Family, u64)> {
+    FAMILIES.iter().find_map(|f| Some((*f, name.strip_prefix(f.prefix)?.parse().ok()?)))
+}
 
 /// Draws before giving up on a seed (seen: one in 3 to 10 draws closes and
 /// keeps clear of itself).
 const MAX_DRAWS: usize = 10_000;
-
-/// The seed a generated track's name stands for (`gen-42` -> 42).
-pub fn seed_of(name: &str) -> Option<u64> {
-    name.strip_prefix(PREFIX)?.parse().ok()
-}
 
 /// One piece of the centre line, before it is written out.
 #[derive(Clone, Copy, Debug)]
@@ -67,14 +103,24 @@ struct Layout {
     pieces: Vec<Piece>,
     /// Height over the lap: (amplitude m, waves per lap, phase rad).
     hills: Vec<(f64, f64, f64)>,
+    /// Each piece's banking at its middle, rad (+: the left edge higher, as
+    /// TORCS has it); rising from 0 and falling back over the piece.
+    banking: Vec<f64>,
 }
 
-/// The track `gen-SEED` as TORCS track XML.
-pub fn xml(seed: u64) -> String {
-    let mut rng = Rng::new(seed ^ 0x6765_6e2d_7472_6b73);
+/// The generated track `name` (`gen-7`, `gen2-7`) as TORCS track XML;
+/// `None` when the name is not a generated track's.
+pub fn named(name: &str) -> Option<String> {
+    family_and_seed(name).map(|(family, seed)| xml(family, seed))
+}
+
+/// The track SEED of `family` as TORCS track XML.
+pub fn xml(family: Family, seed: u64) -> String {
+    let mut rng = Rng::new(seed ^ family.salt);
+    let name = format!("{}{seed}", family.prefix);
     for _ in 0..MAX_DRAWS {
-        let Some(layout) = draw(&mut rng) else { continue };
-        let text = write_xml(seed, &layout);
+        let Some(layout) = draw(&family, &mut rng) else { continue };
+        let text = write_xml(&name, &layout);
         let Ok(track) = Track::parse(&text, Path::new("<generated>")) else { continue };
         if keeps_clear(&track, clearance(&layout)) {
             return text;
@@ -92,8 +138,9 @@ pub fn xml(seed: u64) -> String {
             Piece::Arc { radius: 100.0, angle: PI },
         ],
         hills: Vec::new(),
+        banking: vec![0.0; 4],
     };
-    write_xml(seed, &oval)
+    write_xml(&name, &oval)
 }
 
 /// The road and its sides, edge to edge, plus room between two passes of
@@ -103,10 +150,10 @@ fn clearance(layout: &Layout) -> f64 {
 }
 
 /// One draw; `None` when it cannot be closed with sane straights.
-fn draw(rng: &mut Rng) -> Option<Layout> {
-    let uniform = |rng: &mut Rng, lo: f64, hi: f64| lo + (hi - lo) * rng.next_f64();
-    let width = (uniform(rng, 10.0, 15.0) * 2.0).round() / 2.0;
-    let sides = [uniform(rng, 3.0, 10.0).round(), uniform(rng, 3.0, 10.0).round()];
+fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
+    let uniform = |rng: &mut Rng, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.next_f64();
+    let width = (uniform(rng, family.width) * 2.0).round() / 2.0;
+    let sides = [uniform(rng, family.sides).round(), uniform(rng, family.sides).round()];
     let min_radius = (width + sides[0] + sides[1] + 5.0) / 2.0;
     // The loop turns once, left (counter-clockwise) or right.
     let turn = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
@@ -116,13 +163,13 @@ fn draw(rng: &mut Rng) -> Option<Layout> {
     for _ in 0..corners {
         // Hairpins, medium and fast corners, as torcs-data's road tracks have.
         let radius = match rng.next_f64() {
-            p if p < 0.25 => uniform(rng, 15.0, 35.0),
-            p if p < 0.65 => uniform(rng, 35.0, 90.0),
-            _ => uniform(rng, 90.0, 300.0),
+            p if p < 0.25 => uniform(rng, (15.0, 35.0)),
+            p if p < 0.65 => uniform(rng, (35.0, 90.0)),
+            _ => uniform(rng, (90.0, 300.0)),
         };
         radii.push(radius.max(min_radius).round());
         let sign = if rng.next_f64() < 0.65 { turn } else { -turn };
-        angles.push(sign * uniform(rng, 20.0, 150.0).to_radians());
+        angles.push(sign * uniform(rng, (20.0, 150.0)).to_radians());
     }
     // Scale the corners that turn the loop's way so the angles add up to
     // one turn.
@@ -146,11 +193,11 @@ fn draw(rng: &mut Rng) -> Option<Layout> {
     for (i, (&radius, &angle)) in radii.iter().zip(&angles).enumerate() {
         pieces.push(Piece::Arc { radius, angle });
         let length = if i + 1 == corners {
-            uniform(rng, 100.0, 400.0)
+            uniform(rng, (100.0, 400.0))
         } else if rng.next_f64() < 0.25 {
             0.0
         } else {
-            uniform(rng, 20.0, 350.0)
+            uniform(rng, (20.0, 350.0))
         };
         pieces.push(Piece::Straight { length: length.round() });
     }
@@ -159,16 +206,27 @@ fn draw(rng: &mut Rng) -> Option<Layout> {
     if !(1500.0..=6000.0).contains(&lap) {
         return None;
     }
-    // Hills: a third of the courses flat, the rest up to about 8 % grade.
+    // Hills: a third of the courses flat, the rest up to about the
+    // family's steepest grade (three sines, each a third of it at most).
     let mut hills = Vec::new();
     if rng.next_f64() > 1.0 / 3.0 {
-        for waves in 1..=3 {
-            let steepest = 0.08 / 3.0;
-            let amplitude = uniform(rng, 0.0, steepest * lap / (2.0 * PI * waves as f64));
-            hills.push((amplitude, waves as f64, uniform(rng, 0.0, 2.0 * PI)));
+        for k in 1..=3 {
+            // The first family's sines make 1, 2 and 3 waves a lap.
+            let waves = if family.most_waves == 3 { k } else { 1 + rng.below(family.most_waves) };
+            let steepest = family.steepest / 3.0;
+            let amplitude = uniform(rng, (0.0, steepest * lap / (2.0 * PI * waves as f64)));
+            hills.push((amplitude, waves as f64, uniform(rng, (0.0, 2.0 * PI))));
         }
     }
-    Some(Layout { width, sides, pieces, hills })
+    // Banking, into the turn: the outside edge higher.
+    let banking = pieces
+        .iter()
+        .map(|p| match *p {
+            Piece::Arc { angle, .. } if family.banked > 0.0 && rng.next_f64() < family.banked => -angle.signum() * uniform(rng, family.banking),
+            _ => 0.0,
+        })
+        .collect();
+    Some(Layout { width, sides, pieces, hills, banking })
 }
 
 /// Sets the start straight's length (heading +x) and one other straight's
@@ -234,15 +292,15 @@ fn height(hills: &[(f64, f64, f64)], lap: f64, s: f64) -> (f64, f64) {
 }
 
 /// Writes a layout as TORCS XML: long pieces split at 100 m so the height
-/// profile's splines follow the hills.
-fn write_xml(seed: u64, layout: &Layout) -> String {
+/// profile's splines follow the hills, and banked corners in two at least
+/// so their banking rises to the apex and falls after it.
+fn write_xml(name: &str, layout: &Layout) -> String {
     let lap: f64 = layout.pieces.iter().map(Piece::length).sum();
     let mut x = String::new();
-    let name = format!("{PREFIX}{seed}");
     let _ = write!(
         x,
         r#"<?xml version="1.0" encoding="UTF-8"?>
-<!-- {name}: generated by opgd-torcs's simulator from seed {seed} (sim::track::generate). -->
+<!-- {name}: a road course generated by opgd-torcs's simulator from its name (sim::track::generate). -->
 <params name="{name}" type="trackdef" mode="mw">
   <section name="Header">
     <attstr name="name" val="{name}"/>
@@ -264,13 +322,13 @@ fn write_xml(seed: u64, layout: &Layout) -> String {
     );
     let mut s = 0.0;
     let mut index = 0;
-    for piece in &layout.pieces {
+    for (piece, &bank) in layout.pieces.iter().zip(&layout.banking) {
         let length = piece.length();
         if length <= 0.0 {
             continue;
         }
-        let parts = (length / 100.0).ceil().max(1.0);
-        for _ in 0..parts as usize {
+        let parts = (length / 100.0).ceil().max(if bank == 0.0 { 1.0 } else { 2.0 });
+        for part_index in 0..parts as usize {
             let part = length / parts;
             let (z0, dz0) = height(&layout.hills, lap, s);
             let (z1, dz1) = height(&layout.hills, lap, s + part);
@@ -284,6 +342,11 @@ fn write_xml(seed: u64, layout: &Layout) -> String {
                     let arc = (angle.abs() / parts).to_degrees();
                     let _ = write!(x, "<attstr name=\"type\" val=\"{kind}\"/><attnum name=\"radius\" unit=\"m\" val=\"{radius}\"/><attnum name=\"arc\" unit=\"deg\" val=\"{arc:.9}\"/>");
                 }
+            }
+            if bank != 0.0 {
+                let at = |k: usize| (bank * (PI * k as f64 / parts).sin()).to_degrees();
+                let (start, end) = (at(part_index), at(part_index + 1));
+                let _ = write!(x, "<attnum name=\"banking start\" unit=\"deg\" val=\"{start:.6}\"/><attnum name=\"banking end\" unit=\"deg\" val=\"{end:.6}\"/>");
             }
             let _ = writeln!(
                 x,
@@ -314,9 +377,9 @@ mod tests {
 
     #[test]
     fn a_generated_track_closes_and_is_the_same_for_the_same_seed() {
-        for seed in 0..20 {
-            let text = xml(seed);
-            assert_eq!(text, xml(seed), "seed {seed}");
+        for (family, seed) in FAMILIES.iter().flat_map(|f| (0..20).map(move |seed| (*f, seed))) {
+            let text = xml(family, seed);
+            assert_eq!(text, xml(family, seed), "seed {seed}");
             let track = Track::parse(&text, Path::new("<generated>")).unwrap();
             assert!((1500.0..=6100.0).contains(&track.length), "seed {seed}: {} m", track.length);
             let last = track.segments.last().unwrap();
@@ -324,7 +387,38 @@ mod tests {
             assert!(end[0].hypot(end[1]) < 1e-3, "seed {seed}: ends {end:?} from the start");
             assert!(super::super::wrap_angle(last.heading_at(last.length)).abs() < 1e-6, "seed {seed}");
         }
-        assert_ne!(xml(1), xml(2));
+        assert_ne!(xml(GEN1, 1), xml(GEN1, 2));
+        assert_ne!(xml(GEN1, 1), xml(GEN2, 1));
+    }
+
+    #[test]
+    fn a_generated_name_stands_for_its_family_and_seed() {
+        assert_eq!(family_and_seed("gen-42"), Some((GEN1, 42)));
+        assert_eq!(family_and_seed("gen2-7"), Some((GEN2, 7)));
+        for other in ["gen-", "gen-x", "gen3-1", "g-track-1", "gen2--1"] {
+            assert_eq!(family_and_seed(other), None, "{other}");
+        }
+        assert_eq!(named("gen2-7"), Some(xml(GEN2, 7)));
+    }
+
+    /// The second family's corners lean into the turn: a right-hander's
+    /// left edge is higher, a left-hander's right edge.
+    #[test]
+    fn the_second_familys_corners_bank_into_the_turn() {
+        let (mut banked, mut wrong) = (0, 0);
+        for seed in 0..10 {
+            let track = Track::parse(&xml(GEN2, seed), Path::new("<generated>")).unwrap();
+            for s in &track.segments {
+                let (_, bank) = s.slope_at(s.length / 2.0);
+                match s.kind {
+                    super::super::Kind::Right if bank > 0.005 => banked += 1,
+                    super::super::Kind::Left if bank < -0.005 => banked += 1,
+                    _ if bank.abs() > 0.005 => wrong += 1,
+                    _ => {}
+                }
+            }
+        }
+        assert!(banked > 100 && wrong == 0, "{banked} banked sub-segments, {wrong} banked the wrong way");
     }
 
     #[test]
@@ -341,8 +435,9 @@ mod tests {
                 Piece::Arc { radius, angle: PI },
             ],
             hills: Vec::new(),
+            banking: vec![0.0; 4],
         };
-        let clear = |l: &Layout| keeps_clear(&Track::parse(&write_xml(0, l), Path::new("<generated>")).unwrap(), clearance(l));
+        let clear = |l: &Layout| keeps_clear(&Track::parse(&write_xml("oval", l), Path::new("<generated>")).unwrap(), clearance(l));
         assert!(!clear(&oval(12.0)));
         assert!(clear(&oval(100.0)));
     }
