@@ -155,7 +155,7 @@ struct TrainArgs {
     /// Algorithm.
     #[arg(long, value_enum, default_value = "opgd")]
     algo: Algo,
-    /// Track (bundled, torcs-data name, gen-SEED for a generated road
+    /// Track (bundled, torcs-data name, gen2-SEED or gen-SEED for a generated road
     /// course, or XML path) for the simulator; a comma-separated list trains one policy on all of them (each episode
     /// on one, drawn by its seed; evaluations and best.model drive every
     /// one of them)
@@ -397,7 +397,7 @@ struct TrainArgs {
     /// driver that knows the track's geometry and learns its speeds in the
     /// simulator when the run starts; `sim plan` shows its laps), else
     /// default.plan, the settings for every track without its own teacher
-    /// (generated tracks, gen-SEED: `sim generate`)
+    /// (generated courses, gen2-SEED: `sim generate`)
     #[arg(long)]
     teachers: Option<PathBuf>,
     /// Rounds of --imitate: after the first (the teacher drives), each
