@@ -61,8 +61,9 @@ pub fn family_and_seed(name: &str) -> Option<(Family, u64)> {
     FAMILIES.iter().find_map(|f| Some((*f, name.strip_prefix(f.prefix)?.parse().ok()?)))
 }
 
-/// Draws before giving up on a seed (seen: one in 3 to 10 draws closes and
-/// keeps clear of itself).
+/// Draws before giving up on a seed (seen, over seeds 0-99 of each family:
+/// a median of 24 draws to a course that closes and keeps clear of itself,
+/// at most 173).
 const MAX_DRAWS: usize = 10_000;
 
 /// One piece of the centre line, before it is written out.
