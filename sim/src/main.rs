@@ -213,16 +213,16 @@ fn run() -> Result<()> {
         Command::Plan(args) => plan(args),
         Command::Generate { seeds, family, out } => {
             use sim::track::generate;
-            let Some(family) = generate::FAMILIES.into_iter().find(|f| f.prefix.trim_end_matches('-') == family) else {
-                let known: Vec<&str> = generate::FAMILIES.iter().map(|f| f.prefix.trim_end_matches('-')).collect();
+            let Some(family) = generate::FAMILIES.into_iter().find(|f| f.name() == family) else {
+                let known: Vec<&str> = generate::FAMILIES.iter().map(|f| f.name()).collect();
                 anyhow::bail!("no family `{family}` of generated courses (known: {})", known.join(", "));
             };
             std::fs::create_dir_all(&out).with_context(|| format!("cannot make {}", out.display()))?;
             for seed in seeds {
                 let name = format!("{}{seed}", family.prefix);
-                let track = Track::load(&name)?;
+                let (text, track) = generate::course(family, seed)?;
                 let xml = out.join(format!("{name}.xml"));
-                std::fs::write(&xml, generate::xml(family, seed)).with_context(|| format!("cannot write {}", xml.display()))?;
+                std::fs::write(&xml, text).with_context(|| format!("cannot write {}", xml.display()))?;
                 let svg = out.join(format!("{name}.svg"));
                 std::fs::write(&svg, map_svg(&track)).with_context(|| format!("cannot write {}", svg.display()))?;
                 let corners = track.segments.windows(2).filter(|w| w[0].kind != w[1].kind && w[1].kind != sim::track::Kind::Straight).count();

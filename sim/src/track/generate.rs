@@ -17,7 +17,7 @@
 
 use std::{f64::consts::PI, fmt::Write as _, path::Path};
 
-use super::Track;
+use super::{Track, TrackError};
 use crate::rng::Rng;
 
 /// What a family of generated courses is drawn from.
@@ -54,6 +54,13 @@ pub const GEN2: Family =
 
 /// Every family, by prefix.
 pub const FAMILIES: [Family; 2] = [GEN1, GEN2];
+
+impl Family {
+    /// Its name on the command line: the prefix without its dash (`gen2`).
+    pub fn name(&self) -> &'static str {
+        self.prefix.trim_end_matches('-')
+    }
+}
 
 /// The family and seed a generated track's name stands for (`gen2-42` ->
 /// (GEN2, 42)).
@@ -109,22 +116,25 @@ struct Layout {
     banking: Vec<f64>,
 }
 
-/// The generated track `name` (`gen-7`, `gen2-7`) as TORCS track XML;
-/// `None` when the name is not a generated track's.
-pub fn named(name: &str) -> Option<String> {
-    family_and_seed(name).map(|(family, seed)| xml(family, seed))
+/// The generated track `name` (`gen-7`, `gen2-7`); `None` when the name
+/// is not a generated track's.
+pub fn named(name: &str) -> Option<Result<Track, TrackError>> {
+    family_and_seed(name).map(|(family, seed)| course(family, seed).map(|(_, track)| track))
 }
 
-/// The track SEED of `family` as TORCS track XML.
-pub fn xml(family: Family, seed: u64) -> String {
+/// The track SEED of `family`: its TORCS track XML, and the track that XML
+/// loads as (each draw is loaded to test it, so the kept one is returned
+/// rather than loaded again).
+pub fn course(family: Family, seed: u64) -> Result<(String, Track), TrackError> {
     let mut rng = Rng::new(seed ^ family.salt);
     let name = format!("{}{seed}", family.prefix);
+    let path = format!("<generated>/{name}.xml");
     for _ in 0..MAX_DRAWS {
         let Some(layout) = draw(&family, &mut rng) else { continue };
         let text = write_xml(&name, &layout);
-        let Ok(track) = Track::parse(&text, Path::new("<generated>")) else { continue };
+        let Ok(track) = Track::parse(&text, Path::new(&path)) else { continue };
         if keeps_clear(&track, clearance(&layout)) {
-            return text;
+            return Ok((text, track));
         }
     }
     // Unreachable in practice (see MAX_DRAWS); a plain oval keeps the
@@ -141,7 +151,9 @@ pub fn xml(family: Family, seed: u64) -> String {
         hills: Vec::new(),
         banking: vec![0.0; 4],
     };
-    write_xml(&name, &oval)
+    let text = write_xml(&name, &oval);
+    let track = Track::parse(&text, Path::new(&path))?;
+    Ok((text, track))
 }
 
 /// The road and its sides, edge to edge, plus room between two passes of
@@ -378,10 +390,11 @@ mod tests {
 
     #[test]
     fn a_generated_track_closes_and_is_the_same_for_the_same_seed() {
+        let xml = |family, seed| course(family, seed).unwrap().0;
         for (family, seed) in FAMILIES.iter().flat_map(|f| (0..20).map(move |seed| (*f, seed))) {
-            let text = xml(family, seed);
+            let (text, track) = course(family, seed).unwrap();
             assert_eq!(text, xml(family, seed), "seed {seed}");
-            let track = Track::parse(&text, Path::new("<generated>")).unwrap();
+            assert_eq!(track.segments, Track::parse(&text, Path::new("<generated>")).unwrap().segments, "seed {seed}: the track is its XML's");
             assert!((1500.0..=6100.0).contains(&track.length), "seed {seed}: {} m", track.length);
             let last = track.segments.last().unwrap();
             let end = last.world(last.length, 0.0);
@@ -399,7 +412,7 @@ mod tests {
         for other in ["gen-", "gen-x", "gen3-1", "g-track-1", "gen2--1"] {
             assert_eq!(family_and_seed(other), None, "{other}");
         }
-        assert_eq!(named("gen2-7"), Some(xml(GEN2, 7)));
+        assert_eq!(named("gen2-7").unwrap().unwrap().segments, course(GEN2, 7).unwrap().1.segments);
     }
 
     /// The second family's corners lean into the turn: a right-hander's
@@ -408,7 +421,7 @@ mod tests {
     fn the_second_familys_corners_bank_into_the_turn() {
         let (mut banked, mut wrong) = (0, 0);
         for seed in 0..10 {
-            let track = Track::parse(&xml(GEN2, seed), Path::new("<generated>")).unwrap();
+            let (_, track) = course(GEN2, seed).unwrap();
             for s in &track.segments {
                 let (_, bank) = s.slope_at(s.length / 2.0);
                 match s.kind {

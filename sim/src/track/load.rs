@@ -73,8 +73,8 @@ impl Track {
         if name_or_path.ends_with(".xml") || as_path.is_file() {
             return Track::from_file(as_path);
         }
-        if let Some(text) = super::generate::named(name_or_path) {
-            return Track::parse(&text, Path::new(&format!("<generated>/{name_or_path}.xml")));
+        if let Some(track) = super::generate::named(name_or_path) {
+            return track;
         }
         if let Some((name, text)) = BUNDLED_TRACKS.iter().find(|(n, _)| *n == name_or_path) {
             return Track::parse(text, Path::new(&format!("<bundled>/{name}.xml")));
