@@ -37,8 +37,10 @@ enum Command {
         /// Seeds, comma-separated.
         #[arg(long, value_delimiter = ',', required = true)]
         seeds: Vec<u64>,
-        /// The family: `gen` (flat corners, gentle hills) or `gen2` (banked
-        /// corners, steeper hills, narrower grass).
+        /// The family: `gen` (flat corners, gentle hills), `gen2` (banked
+        /// corners, steeper hills, narrower grass) or `gen3` (drawn to the
+        /// 14 training tracks' figures: short sharp hills, some corners off
+        /// camber).
         #[arg(long, default_value = "gen2")]
         family: String,
         /// Folder for gen-SEED.xml and gen-SEED.svg (made if missing).

@@ -45,7 +45,7 @@ fn plan_refuses_bad_settings_and_unknown_tracks() {
 #[test]
 fn generate_writes_the_named_courses_xml_and_map() {
     let dir = std::env::temp_dir().join(format!("sim-generate-{}", std::process::id()));
-    for (family, seeds) in [("gen", "3,4"), ("gen2", "3")] {
+    for (family, seeds) in [("gen", "3,4"), ("gen2", "3"), ("gen3", "3")] {
         let out = sim(&["generate", "--family", family, "--seeds", seeds, "--out", dir.to_str().unwrap()]);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         for seed in seeds.split(',') {

@@ -155,7 +155,7 @@ struct TrainArgs {
     /// Algorithm.
     #[arg(long, value_enum, default_value = "opgd")]
     algo: Algo,
-    /// Track (bundled, torcs-data name, gen2-SEED or gen-SEED for a generated road
+    /// Track (bundled, torcs-data name, gen2-SEED, gen3-SEED or gen-SEED for a generated road
     /// course, or XML path) for the simulator; a comma-separated list trains one policy on all of them (each episode
     /// on one, drawn by its seed; evaluations and best.model drive every
     /// one of them)

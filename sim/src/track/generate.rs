@@ -1,6 +1,7 @@
-//! Generated road courses: `gen-SEED` and `gen2-SEED` name a closed road
-//! made from the seed alone, so a student can be taught on as many tracks
-//! as it needs beside torcs-data's few (docs/RESULTS.md section 26). Each
+//! Generated road courses: `gen-SEED`, `gen2-SEED` and `gen3-SEED` name a
+//! closed road made from the seed alone, so a student can be taught on as
+//! many tracks as it needs beside torcs-data's few (docs/RESULTS.md
+//! sections 26 and 27). Each
 //! prefix is a [`Family`] of courses; a family never changes once results
 //! name it (a new kind of course is a new family), so `gen-7` is the same
 //! road in every revision.
@@ -11,8 +12,9 @@
 //! by solving for two straights' lengths (a 2x2 linear system: the end
 //! point is linear in the straights' lengths). A course whose road would
 //! come near itself is thrown away and the next one drawn. Its height is a
-//! sum of sines of the distance along the lap, periodic, so the ring closes
-//! in height too. Everything comes out as TORCS track XML, read by the same
+//! sum of sines of the distance along the lap, periodic (the first two
+//! families), or a smooth curve through stretches of random grade (the
+//! third), and the ring closes in height too. Everything comes out as TORCS track XML, read by the same
 //! loader as torcs-data's tracks.
 
 use std::{f64::consts::PI, fmt::Write as _, path::Path};
@@ -40,20 +42,65 @@ pub struct Family {
     /// range at the apex, rad (0: flat corners).
     banked: f64,
     banking: (f64, f64),
+    /// How the road's height is drawn.
+    relief: Relief,
+    /// Of the banked corners, the share banked against the turn (off
+    /// camber), and that banking's range, rad.
+    off_camber: f64,
+    off_camber_banking: (f64, f64),
+    /// The straights between corners, m (uniform).
+    straights: (f64, f64),
+    /// The share of corners that are hairpins (15-35 m), and of hairpins
+    /// and medium corners (35-90 m) together; the rest are fast (90-300 m).
+    hairpins_and_medium: [f64; 2],
+}
+
+/// How a family's hills are drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Relief {
+    /// Three sines of the distance along the lap, up to `steepest`, of at
+    /// most `most_waves` waves a lap.
+    Sines,
+    /// Stretches of 30-250 m, each of one grade (a third of them about
+    /// level, the rest up to `steepest`, most of them gentle), joined by
+    /// a smooth height curve (cubic between the stretches' ends): short
+    /// crests and dips as sharp as real tracks', not only long swells.
+    Stretches,
 }
 
 /// The first family: flat corners, long gentle hills, 3-10 m of grass.
 pub const GEN1: Family =
-    Family { prefix: "gen-", salt: 0x6765_6e2d_7472_6b73, width: (10.0, 15.0), sides: (3.0, 10.0), steepest: 0.08, most_waves: 3, banked: 0.0, banking: (0.0, 0.0) };
+    Family { prefix: "gen-", salt: 0x6765_6e2d_7472_6b73, width: (10.0, 15.0), sides: (3.0, 10.0), steepest: 0.08, most_waves: 3, banked: 0.0, banking: (0.0, 0.0), relief: Relief::Sines, off_camber: 0.0, off_camber_banking: (0.0, 0.0), straights: (20.0, 350.0), hairpins_and_medium: [0.25, 0.65] };
 
 /// The second: more like torcs-data's road tracks where the first family's
 /// students left them (docs/RESULTS.md section 26): corners banked up to 7
 /// %, hills up to 12 % and shorter, grass as narrow as 1 m, roads from 9 m.
 pub const GEN2: Family =
-    Family { prefix: "gen2-", salt: 0x6765_6e32_2d74_726b, width: (9.0, 15.0), sides: (1.0, 10.0), steepest: 0.12, most_waves: 8, banked: 0.6, banking: (0.02, 0.07) };
+    Family { prefix: "gen2-", salt: 0x6765_6e32_2d74_726b, width: (9.0, 15.0), sides: (1.0, 10.0), steepest: 0.12, most_waves: 8, banked: 0.6, banking: (0.02, 0.07), relief: Relief::Sines, off_camber: 0.0, off_camber_banking: (0.0, 0.0), straights: (20.0, 350.0), hairpins_and_medium: [0.25, 0.65] };
+
+/// The third: drawn to match the 14 training tracks' own figures (measured
+/// with `tests/examples/track_stats.rs`, never on a held-out track;
+/// docs/RESULTS.md section 27): grades twice the second family's, crests
+/// and dips 2-5 times sharper, corners banked up to 12 % and a few against
+/// the turn, shorter straights.
+pub const GEN3: Family = Family {
+    prefix: "gen3-",
+    salt: 0x6765_6e33_2d74_726b,
+    width: (10.0, 16.0),
+    sides: (1.0, 10.0),
+    steepest: 0.11,
+    most_waves: 0,
+    banked: 0.6,
+    banking: (0.02, 0.15),
+    relief: Relief::Stretches,
+    off_camber: 0.15,
+    off_camber_banking: (0.01, 0.04),
+    straights: (20.0, 200.0),
+    hairpins_and_medium: [0.25, 0.8],
+};
 
 /// Every family, by prefix.
-pub const FAMILIES: [Family; 2] = [GEN1, GEN2];
+pub const FAMILIES: [Family; 3] = [GEN1, GEN2, GEN3];
 
 impl Family {
     /// Its name on the command line: the prefix without its dash (`gen2`).
@@ -109,11 +156,20 @@ struct Layout {
     /// Grass beside the road, left and right, m.
     sides: [f64; 2],
     pieces: Vec<Piece>,
-    /// Height over the lap: (amplitude m, waves per lap, phase rad).
-    hills: Vec<(f64, f64, f64)>,
+    hills: Hills,
     /// Each piece's banking at its middle, rad (+: the left edge higher, as
     /// TORCS has it); rising from 0 and falling back over the piece.
     banking: Vec<f64>,
+}
+
+/// The road's height over the lap.
+#[derive(Clone, Debug)]
+enum Hills {
+    /// (amplitude m, waves per lap, phase rad) of each sine.
+    Sines(Vec<(f64, f64, f64)>),
+    /// (distance along the lap m, height m, slope) at each stretch's start,
+    /// the first at 0; the lap's end is the first again.
+    Knots(Vec<(f64, f64, f64)>),
 }
 
 /// The generated track `name` (`gen-7`, `gen2-7`); `None` when the name
@@ -148,7 +204,7 @@ pub fn course(family: Family, seed: u64) -> Result<(String, Track), TrackError> 
             Piece::Straight { length: 400.0 },
             Piece::Arc { radius: 100.0, angle: PI },
         ],
-        hills: Vec::new(),
+        hills: Hills::Sines(Vec::new()),
         banking: vec![0.0; 4],
     };
     let text = write_xml(&name, &oval);
@@ -164,7 +220,6 @@ fn clearance(layout: &Layout) -> f64 {
 
 /// One draw; `None` when it cannot be closed with sane straights.
 fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
-    let uniform = |rng: &mut Rng, (lo, hi): (f64, f64)| lo + (hi - lo) * rng.next_f64();
     let width = (uniform(rng, family.width) * 2.0).round() / 2.0;
     let sides = [uniform(rng, family.sides).round(), uniform(rng, family.sides).round()];
     let min_radius = (width + sides[0] + sides[1] + 5.0) / 2.0;
@@ -176,8 +231,8 @@ fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
     for _ in 0..corners {
         // Hairpins, medium and fast corners, as torcs-data's road tracks have.
         let radius = match rng.next_f64() {
-            p if p < 0.25 => uniform(rng, (15.0, 35.0)),
-            p if p < 0.65 => uniform(rng, (35.0, 90.0)),
+            p if p < family.hairpins_and_medium[0] => uniform(rng, (15.0, 35.0)),
+            p if p < family.hairpins_and_medium[1] => uniform(rng, (35.0, 90.0)),
             _ => uniform(rng, (90.0, 300.0)),
         };
         radii.push(radius.max(min_radius).round());
@@ -210,7 +265,7 @@ fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
         } else if rng.next_f64() < 0.25 {
             0.0
         } else {
-            uniform(rng, (20.0, 350.0))
+            uniform(rng, family.straights)
         };
         pieces.push(Piece::Straight { length: length.round() });
     }
@@ -219,8 +274,36 @@ fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
     if !(1500.0..=6000.0).contains(&lap) {
         return None;
     }
-    // Hills: a third of the courses flat, the rest up to about the
-    // family's steepest grade (three sines, each a third of it at most).
+    let hills = match family.relief {
+        Relief::Sines => Hills::Sines(sines(family, rng, lap)),
+        Relief::Stretches => Hills::Knots(stretches(family, rng, lap)),
+    };
+    // Banking, into the turn: the outside edge higher (or, off camber,
+    // the inside edge).
+    let banking = pieces
+        .iter()
+        .map(|p| match *p {
+            Piece::Arc { angle, .. } if family.banked > 0.0 && rng.next_f64() < family.banked => {
+                if family.off_camber > 0.0 && rng.next_f64() < family.off_camber {
+                    angle.signum() * uniform(rng, family.off_camber_banking)
+                } else {
+                    -angle.signum() * uniform(rng, family.banking)
+                }
+            }
+            _ => 0.0,
+        })
+        .collect();
+    Some(Layout { width, sides, pieces, hills, banking })
+}
+
+/// A draw between `lo` and `hi`, uniform.
+fn uniform(rng: &mut Rng, (lo, hi): (f64, f64)) -> f64 {
+    lo + (hi - lo) * rng.next_f64()
+}
+
+/// Sine hills: a third of the courses flat, the rest up to about the
+/// family's steepest grade (three sines, each a third of it at most).
+fn sines(family: &Family, rng: &mut Rng, lap: f64) -> Vec<(f64, f64, f64)> {
     let mut hills = Vec::new();
     if rng.next_f64() > 1.0 / 3.0 {
         for k in 1..=3 {
@@ -231,15 +314,42 @@ fn draw(family: &Family, rng: &mut Rng) -> Option<Layout> {
             hills.push((amplitude, waves as f64, uniform(rng, (0.0, 2.0 * PI))));
         }
     }
-    // Banking, into the turn: the outside edge higher.
-    let banking = pieces
+    hills
+}
+
+/// Stretch hills (see [`Relief::Stretches`]): the knots where each
+/// stretch starts, with the height and slope of the curve there.
+fn stretches(family: &Family, rng: &mut Rng, lap: f64) -> Vec<(f64, f64, f64)> {
+    let mut starts = vec![0.0];
+    loop {
+        let next = starts.last().unwrap() + uniform(rng, (30.0, 250.0));
+        if next > lap - 30.0 {
+            break;
+        }
+        starts.push(next);
+    }
+    let ends: Vec<f64> = starts.iter().skip(1).copied().chain([lap]).collect();
+    // Each stretch's grade: about level a third of the time, else most of
+    // them gentle (the square of a uniform draw) and a few steep.
+    let grades: Vec<f64> = starts
         .iter()
-        .map(|p| match *p {
-            Piece::Arc { angle, .. } if family.banked > 0.0 && rng.next_f64() < family.banked => -angle.signum() * uniform(rng, family.banking),
-            _ => 0.0,
+        .map(|_| {
+            let sign = if rng.next_f64() < 0.5 { 1.0 } else { -1.0 };
+            if rng.next_f64() < 1.0 / 3.0 { sign * uniform(rng, (0.0, 0.01)) } else { sign * family.steepest * rng.next_f64().powi(2) }
         })
         .collect();
-    Some(Layout { width, sides, pieces, hills, banking })
+    // Heights at the knots, then the climb that is left spread evenly over
+    // the lap so the ring closes in height.
+    let mut z = vec![0.0];
+    for (i, g) in grades.iter().enumerate() {
+        z.push(z[i] + g * (ends[i] - starts[i]));
+    }
+    let drift = z.pop().unwrap_or(0.0);
+    let z: Vec<f64> = z.iter().zip(&starts).map(|(z, s)| z - drift * s / lap).collect();
+    let n = starts.len();
+    let grade = |i: usize| (z[(i + 1) % n] - z[i]) / (ends[i] - starts[i]);
+    // The slope at a knot: the mean of the grades on either side of it.
+    (0..n).map(|i| (starts[i], z[i], (grade((i + n - 1) % n) + grade(i)) / 2.0)).collect()
 }
 
 /// Sets the start straight's length (heading +x) and one other straight's
@@ -297,11 +407,56 @@ fn keeps_clear(track: &Track, clearance: f64) -> bool {
 }
 
 /// The height of the lap's centre line `s` m along, and its slope.
-fn height(hills: &[(f64, f64, f64)], lap: f64, s: f64) -> (f64, f64) {
-    hills.iter().fold((0.0, 0.0), |(z, dz), &(a, waves, phase)| {
-        let k = 2.0 * PI * waves / lap;
-        (z + a * (k * s + phase).sin(), dz + a * k * (k * s + phase).cos())
-    })
+fn height(hills: &Hills, lap: f64, s: f64) -> (f64, f64) {
+    match hills {
+        Hills::Sines(sines) => sines.iter().fold((0.0, 0.0), |(z, dz), &(a, waves, phase)| {
+            let k = 2.0 * PI * waves / lap;
+            (z + a * (k * s + phase).sin(), dz + a * k * (k * s + phase).cos())
+        }),
+        Hills::Knots(knots) => {
+            // The cubic (Hermite) between the knots around s.
+            let i = knots.partition_point(|k| k.0 <= s).max(1) - 1;
+            let (s0, z0, t0) = knots[i];
+            let (s1, z1, t1) = knots.get(i + 1).map_or((lap, knots[0].1, knots[0].2), |&k| k);
+            let h = s1 - s0;
+            let u = ((s - s0) / h).clamp(0.0, 1.0);
+            let (u2, u3) = (u * u, u * u * u);
+            let z = (2.0 * u3 - 3.0 * u2 + 1.0) * z0 + (u3 - 2.0 * u2 + u) * h * t0 + (-2.0 * u3 + 3.0 * u2) * z1 + (u3 - u2) * h * t1;
+            let dz = ((6.0 * u2 - 6.0 * u) * (z0 - z1)) / h + (3.0 * u2 - 4.0 * u + 1.0) * t0 + (3.0 * u2 - 2.0 * u) * t1;
+            (z, dz)
+        }
+    }
+}
+
+/// One part of a piece as written to the XML.
+struct Cut {
+    length: f64,
+    /// The piece's turn over this part's: the arc is the piece's divided
+    /// by it.
+    divisor: f64,
+    /// Where the part starts and ends in the piece, as numerator and
+    /// denominator of the share of the way (kept apart so the first two
+    /// families' XML is what it always was, to the bit).
+    from: (f64, f64),
+    to: (f64, f64),
+}
+
+/// How a piece `length` m long from `start` m along the lap is cut for the
+/// XML: in equal parts of at most 100 m (two at least when banked, so the
+/// banking can rise to the apex and fall after it), and with knotted hills
+/// at every knot too, so that each part's height is one cubic of the curve.
+fn cuts(hills: &Hills, start: f64, length: f64, banked: bool) -> Vec<Cut> {
+    let parts = (length / 100.0).ceil().max(if banked { 2.0 } else { 1.0 });
+    let part = length / parts;
+    let Hills::Knots(knots) = hills else {
+        return (0..parts as usize).map(|k| Cut { length: part, divisor: parts, from: (k as f64, parts), to: ((k + 1) as f64, parts) }).collect();
+    };
+    let mut at: Vec<f64> = (0..parts as usize).map(|k| k as f64 * part).collect();
+    at.extend(knots.iter().map(|k| k.0 - start).filter(|&o| o > 0.5 && o < length - 0.5));
+    at.sort_by(f64::total_cmp);
+    at.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+    let ends: Vec<f64> = at.iter().skip(1).copied().chain([length]).collect();
+    at.iter().zip(&ends).map(|(&a, &b)| Cut { length: b - a, divisor: length / (b - a), from: (a, length), to: (b, length) }).collect()
 }
 
 /// Writes a layout as TORCS XML: long pieces split at 100 m so the height
@@ -340,9 +495,8 @@ fn write_xml(name: &str, layout: &Layout) -> String {
         if length <= 0.0 {
             continue;
         }
-        let parts = (length / 100.0).ceil().max(if bank == 0.0 { 1.0 } else { 2.0 });
-        for part_index in 0..parts as usize {
-            let part = length / parts;
+        for cut in cuts(&layout.hills, s, length, bank != 0.0) {
+            let part = cut.length;
             let (z0, dz0) = height(&layout.hills, lap, s);
             let (z1, dz1) = height(&layout.hills, lap, s + part);
             let _ = write!(x, "      <section name=\"s{index}\">");
@@ -352,13 +506,13 @@ fn write_xml(name: &str, layout: &Layout) -> String {
                 }
                 Piece::Arc { radius, angle } => {
                     let kind = if angle > 0.0 { "lft" } else { "rgt" };
-                    let arc = (angle.abs() / parts).to_degrees();
+                    let arc = (angle.abs() / cut.divisor).to_degrees();
                     let _ = write!(x, "<attstr name=\"type\" val=\"{kind}\"/><attnum name=\"radius\" unit=\"m\" val=\"{radius}\"/><attnum name=\"arc\" unit=\"deg\" val=\"{arc:.9}\"/>");
                 }
             }
             if bank != 0.0 {
-                let at = |k: usize| (bank * (PI * k as f64 / parts).sin()).to_degrees();
-                let (start, end) = (at(part_index), at(part_index + 1));
+                let at = |(k, parts): (f64, f64)| (bank * (PI * k / parts).sin()).to_degrees();
+                let (start, end) = (at(cut.from), at(cut.to));
                 let _ = write!(x, "<attnum name=\"banking start\" unit=\"deg\" val=\"{start:.6}\"/><attnum name=\"banking end\" unit=\"deg\" val=\"{end:.6}\"/>");
             }
             let _ = writeln!(
@@ -400,6 +554,8 @@ mod tests {
             let end = last.world(last.length, 0.0);
             assert!(end[0].hypot(end[1]) < 1e-3, "seed {seed}: ends {end:?} from the start");
             assert!(super::super::wrap_angle(last.heading_at(last.length)).abs() < 1e-6, "seed {seed}");
+            let (first, end_z) = (&track.segments[0], (last.z[2] + last.z[3]) / 2.0);
+            assert!((end_z - (first.z[0] + first.z[1]) / 2.0).abs() < 1e-6, "seed {seed}: ends {end_z} m high");
         }
         assert_ne!(xml(GEN1, 1), xml(GEN1, 2));
         assert_ne!(xml(GEN1, 1), xml(GEN2, 1));
@@ -409,7 +565,8 @@ mod tests {
     fn a_generated_name_stands_for_its_family_and_seed() {
         assert_eq!(family_and_seed("gen-42"), Some((GEN1, 42)));
         assert_eq!(family_and_seed("gen2-7"), Some((GEN2, 7)));
-        for other in ["gen-", "gen-x", "gen3-1", "g-track-1", "gen2--1"] {
+        assert_eq!(family_and_seed("gen3-0"), Some((GEN3, 0)));
+        for other in ["gen-", "gen-x", "gen4-1", "g-track-1", "gen2--1"] {
             assert_eq!(family_and_seed(other), None, "{other}");
         }
         assert_eq!(named("gen2-7").unwrap().unwrap().segments, course(GEN2, 7).unwrap().1.segments);
@@ -435,6 +592,39 @@ mod tests {
         assert!(banked > 100 && wrong == 0, "{banked} banked sub-segments, {wrong} banked the wrong way");
     }
 
+    /// The third family is drawn to the 14 training tracks' figures
+    /// (docs/RESULTS.md section 27): over ten courses, grades with a median
+    /// near theirs (1.8 %) and a tenth steeper than 5 %, crests and dips
+    /// sharper than 1/250 m, and some corners off camber; and the height is
+    /// one smooth curve (height and slope continuous at every knot, the lap's end too).
+    #[test]
+    fn the_third_familys_hills_are_as_steep_and_sharp_as_the_training_tracks() {
+        let (mut grades, mut sharpest, mut off_camber) = (Vec::new(), 0.0f64, 0);
+        for seed in 0..10 {
+            let (_, track) = course(GEN3, seed).unwrap();
+            for s in &track.segments {
+                grades.push(s.rise().abs());
+                sharpest = sharpest.max(s.z_curvature[0].abs()).max(s.z_curvature[1].abs());
+                let (_, bank) = s.slope_at(s.length / 2.0);
+                off_camber += usize::from(matches!(s.kind, super::super::Kind::Left if bank > 0.005) || matches!(s.kind, super::super::Kind::Right if bank < -0.005));
+            }
+        }
+        let mut rng = Rng::new(3);
+        let layout = std::iter::repeat_with(|| draw(&GEN3, &mut rng)).flatten().next().unwrap();
+        let (Hills::Knots(knots), lap) = (&layout.hills, layout.pieces.iter().map(Piece::length).sum::<f64>()) else { panic!("not knotted") };
+        for &(at, z, slope) in knots.iter().chain([&(lap, knots[0].1, knots[0].2)]) {
+            let (before, after) = (height(&layout.hills, lap, at - 1e-7), height(&layout.hills, lap, (at + 1e-7) % lap));
+            for (z_there, slope_there) in [before, after] {
+                assert!((z_there - z).abs() < 1e-6 && (slope_there - slope).abs() < 1e-5, "at {at} m: {z_there} m, {slope_there} against {z} m, {slope}");
+            }
+        }
+        grades.sort_by(f64::total_cmp);
+        let (median, p90) = (grades[grades.len() / 2], grades[grades.len() * 9 / 10]);
+        assert!((0.01..0.03).contains(&median) && p90 > 0.05, "median {median}, 90th percentile {p90}");
+        assert!(sharpest > 1.0 / 250.0, "the sharpest crest or dip {sharpest} 1/m");
+        assert!(off_camber > 0, "no corner off camber");
+    }
+
     #[test]
     fn a_road_that_comes_back_near_itself_is_refused() {
         // Two ovals: with 12 m corners the straights pass 24 m apart, closer
@@ -448,7 +638,7 @@ mod tests {
                 Piece::Straight { length: 400.0 },
                 Piece::Arc { radius, angle: PI },
             ],
-            hills: Vec::new(),
+            hills: Hills::Sines(Vec::new()),
             banking: vec![0.0; 4],
         };
         let clear = |l: &Layout| keeps_clear(&Track::parse(&write_xml("oval", l), Path::new("<generated>")).unwrap(), clearance(l));

@@ -61,7 +61,7 @@ pub const BUNDLED_TRACKS: &[(&str, &str)] = &[
 
 impl Track {
     /// Loads a track by file path, or by name: a generated course
-    /// (`gen-SEED`, `gen2-SEED`: [`super::generate`]), the project's bundled tracks, then
+    /// (`gen-SEED`, `gen2-SEED`, `gen3-SEED`: [`super::generate`]), the project's bundled tracks, then
     /// `<torcs data>/tracks/<category>/<name>/<name>.xml`.
     pub fn load(name_or_path: &str) -> Result<Track, TrackError> {
         Track::load_from(name_or_path, &torcs_data_dir())
@@ -79,7 +79,7 @@ impl Track {
         if let Some((name, text)) = BUNDLED_TRACKS.iter().find(|(n, _)| *n == name_or_path) {
             return Track::parse(text, Path::new(&format!("<bundled>/{name}.xml")));
         }
-        let mut searched = vec![PathBuf::from("<bundled tracks>"), PathBuf::from("<generated tracks: gen-SEED, gen2-SEED>")];
+        let mut searched = vec![PathBuf::from("<bundled tracks>"), PathBuf::from("<generated tracks: gen-SEED, gen2-SEED, gen3-SEED>")];
         for category in ["road", "oval", "dirt"] {
             let dir = torcs_data.join("tracks").join(category);
             let file = dir.join(name_or_path).join(format!("{name_or_path}.xml"));
