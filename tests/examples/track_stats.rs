@@ -11,8 +11,7 @@
 //! radius under 35 m, 35-90 m, 90-300 m; the grade |dz/ds| (median, 90th
 //! percentile, most); the banking in corners (90th percentile of |bank|,
 //! and the share banked against the turn by more than 1 %); the vertical
-//! curvature (most negative: the sharpest crest, 1/m; most positive: the
-//! sharpest dip); and how often the road's width changes from one XML
+//! curvature (the 1st percentile: crests, 1/m; the 99th: dips); and how often the road's width changes from one XML
 //! segment to the next.
 
 use sim::track::{Kind, Track};
@@ -130,8 +129,8 @@ impl Stats {
             self.grade.quantile(1.0),
             Weighted(self.bank_into.0.iter().map(|&(b, l)| (b.abs(), l)).collect()).quantile(0.9),
             pct(self.bank_into.share(|b| b < -0.01)),
-            self.z_curvature.quantile(0.0),
-            self.z_curvature.quantile(1.0),
+            self.z_curvature.quantile(0.01),
+            self.z_curvature.quantile(0.99),
             100.0 * self.width_changes as f64 / self.segments.max(1) as f64,
         )
     }
@@ -142,7 +141,7 @@ fn main() {
         eprintln!("usage: track_stats TRACK,TRACK,...");
         std::process::exit(2);
     });
-    println!("| track | lap m | width m | grass m (p10 / median) | corners % of lap (<35 / 35-90 / 90-300 m) | grade (median / p90 / most) | corner bank p90 / % against | z-curvature (crest / dip) 1/m | width changes % |");
+    println!("| track | lap m | width m | grass m (p10 / median) | corners % of lap (<35 / 35-90 / 90-300 m) | grade (median / p90 / most) | corner bank p90 / % against | z-curvature p1 / p99 (crests / dips) 1/m | width changes % |");
     println!("|---|---|---|---|---|---|---|---|---|");
     let mut all = Stats::default();
     for name in arg.split(',') {
