@@ -69,20 +69,47 @@ enum Relief {
 }
 
 /// The first family: flat corners, long gentle hills, 3-10 m of grass.
-pub const GEN1: Family =
-    Family { prefix: "gen-", salt: 0x6765_6e2d_7472_6b73, width: (10.0, 15.0), sides: (3.0, 10.0), steepest: 0.08, most_waves: 3, banked: 0.0, banking: (0.0, 0.0), relief: Relief::Sines, off_camber: 0.0, off_camber_banking: (0.0, 0.0), straights: (20.0, 350.0), hairpins_and_medium: [0.25, 0.65] };
+pub const GEN1: Family = Family {
+    prefix: "gen-",
+    salt: 0x6765_6e2d_7472_6b73,
+    width: (10.0, 15.0),
+    sides: (3.0, 10.0),
+    steepest: 0.08,
+    most_waves: 3,
+    banked: 0.0,
+    banking: (0.0, 0.0),
+    relief: Relief::Sines,
+    off_camber: 0.0,
+    off_camber_banking: (0.0, 0.0),
+    straights: (20.0, 350.0),
+    hairpins_and_medium: [0.25, 0.65],
+};
 
 /// The second: more like torcs-data's road tracks where the first family's
-/// students left them (docs/RESULTS.md section 26): corners banked up to 7
-/// %, hills up to 12 % and shorter, grass as narrow as 1 m, roads from 9 m.
-pub const GEN2: Family =
-    Family { prefix: "gen2-", salt: 0x6765_6e32_2d74_726b, width: (9.0, 15.0), sides: (1.0, 10.0), steepest: 0.12, most_waves: 8, banked: 0.6, banking: (0.02, 0.07), relief: Relief::Sines, off_camber: 0.0, off_camber_banking: (0.0, 0.0), straights: (20.0, 350.0), hairpins_and_medium: [0.25, 0.65] };
+/// students left them (docs/RESULTS.md section 26; most of those places
+/// were on the held-out tracks, see section 27): corners banked up to 7 %,
+/// hills up to 12 % and shorter, grass as narrow as 1 m, roads from 9 m.
+pub const GEN2: Family = Family {
+    prefix: "gen2-",
+    salt: 0x6765_6e32_2d74_726b,
+    width: (9.0, 15.0),
+    sides: (1.0, 10.0),
+    steepest: 0.12,
+    most_waves: 8,
+    banked: 0.6,
+    banking: (0.02, 0.07),
+    relief: Relief::Sines,
+    off_camber: 0.0,
+    off_camber_banking: (0.0, 0.0),
+    straights: (20.0, 350.0),
+    hairpins_and_medium: [0.25, 0.65],
+};
 
 /// The third: drawn to match the 14 training tracks' own figures (measured
 /// with `tests/examples/track_stats.rs`, never on a held-out track;
 /// docs/RESULTS.md section 27): grades twice the second family's, crests
-/// and dips 2-5 times sharper, corners banked up to 12 % and a few against
-/// the turn, shorter straights.
+/// and dips three times sharper, corners banked up to 15 % and a few
+/// against the turn, more medium corners, shorter straights.
 pub const GEN3: Family = Family {
     prefix: "gen3-",
     salt: 0x6765_6e33_2d74_726b,
