@@ -721,9 +721,15 @@ fn end_with_parent(cmd: &mut std::process::Command) {
     // SAFETY: prctl is async-signal-safe and touches no memory of ours.
     unsafe {
         use std::os::unix::process::CommandExt;
-        cmd.pre_exec(|| {
+        let parent = libc::getpid();
+        cmd.pre_exec(move || {
             if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                 return Err(std::io::Error::last_os_error());
+            }
+            // A parent that died between the fork and the prctl sent no
+            // signal (a loaded machine widens that window): end now.
+            if libc::getppid() != parent {
+                return Err(std::io::Error::from_raw_os_error(libc::ESRCH));
             }
             Ok(())
         });
